@@ -1,4 +1,4 @@
-"""`fedem info | mesh | check | bench | plot`: a thin command line over the API.
+"""`fedem info | mesh | check | run | bench | plot`: a thin command line over the API.
 
 Bad input ends with a one-line message and exit code 2, never a traceback.
 """
@@ -74,6 +74,55 @@ def _check(args) -> int:
     print(f"{args.scene}: ok{f' ({scene.name})' if scene.name else ''}")
     print(scene.model())
     return 0
+
+
+def _run_dirs(args) -> tuple[Path, Path | None]:
+    """(output directory, checkpoint to restart from): --out, else the restarted
+    run's own directory, else out/<scene file stem>."""
+    restart = Path(args.restart) if args.restart else None
+    if args.out:
+        return Path(args.out), restart
+    if restart is not None:
+        return (restart if (restart / "checkpoint").is_dir() else restart.parent), restart
+    return Path("out") / Path(args.scene).stem, None
+
+
+def _quiet_compiles() -> None:
+    """FFCx's C compiles go through distutils, which sets the root logger to INFO
+    at every compile (each gcc line then reaches stderr): the root handlers keep
+    warnings and errors only."""
+    import logging
+
+    for h in logging.getLogger().handlers:
+        h.addFilter(lambda record: record.levelno >= logging.WARNING)
+
+
+def _run(args) -> int:
+    from mpi4py import MPI
+
+    from .scene import Scene
+    from .simulation import RunStopped, Simulation
+
+    rank0 = MPI.COMM_WORLD.rank == 0
+    _quiet_compiles()
+    out, restart = _run_dirs(args)
+    scene = Scene.from_toml(Path(args.scene))
+    try:
+        res = Simulation(scene, out, restart=restart, progress=not args.quiet).run()
+    except RunStopped as e:
+        if rank0:
+            print(f"fedem run: {e}", file=sys.stderr)
+        return 1
+    if rank0:
+        if res["reason"] == "interrupted":
+            print(f"fedem run: interrupted at t = {res['t']:.6g} s (step {res['steps']}); "
+                  f"checkpoint {res['checkpoint']}; continue with: fedem run {args.scene} "
+                  f"--restart {out}", file=sys.stderr)
+        else:
+            made = ", ".join(p.name + ("/" if p.is_dir() else "") for p in sorted(out.iterdir()))
+            print(f"done: t = {res['t']:.6g} s, {res['steps']} steps, {res['wall_s']:.1f} s "
+                  f"wall; output in {out} ({made})")
+    return 130 if res["reason"] == "interrupted" else 0
 
 
 def _bench_root() -> Path:
@@ -182,6 +231,13 @@ def main(argv=None) -> int:
     m.add_argument("file")
     m.add_argument("--h", type=float, default=None, help="maximum element size (m)")
     m.add_argument("--out", default=None, help="output .msh (default: next to the .geo)")
+    r = sub.add_parser("run", help="run a scene: fields, bodies, time series, checkpoints")
+    r.add_argument("scene", help="scene TOML file")
+    r.add_argument("--restart", default=None,
+                   help="continue from a checkpoint (a run's output directory or its checkpoint/)")
+    r.add_argument("--out", default=None,
+                   help="output directory (default: the restarted run's, else out/<scene name>)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
     c = sub.add_parser("check", help="validate a scene file and print the model it builds")
     c.add_argument("scene", help="scene TOML file")
     b = sub.add_parser("bench", help="run a benchmark's levels, chart error against wall time")
@@ -200,9 +256,12 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         return {"info": _info, "mesh": _mesh, "check": _check, "bench": _bench,
-                "plot": _plot}[args.command](args)
-    except (FileNotFoundError, ValueError, KeyError) as e:
-        print(f"fedem {args.command}: error: {e}", file=sys.stderr)
+                "plot": _plot, "run": _run}[args.command](args)
+    except (FileNotFoundError, ValueError, KeyError, NotImplementedError) as e:
+        from mpi4py import MPI
+
+        if MPI.COMM_WORLD.rank == 0:  # every rank meets the same bad input
+            print(f"fedem {args.command}: error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
 
 

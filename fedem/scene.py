@@ -21,6 +21,7 @@ TOML layout (every key optional unless marked; kinds are tagged by ``kind``)::
     builder = "tank"
     mode = "planar"               # 3d | planar | axisymmetric
     params = {size = [0.584, 0.35], h = 0.01}
+    [phases]                      # fluid = false: no fluid at all (a dry DEM scene)
     [phases.water]                # rho (kg/m^3), mu (Pa s); [phases.air] likewise
     [phases.initial]              # absent: one phase (water), no VOF
     kind = "box"                  # level (level) | box (lo, hi) | expression (expression)
@@ -132,11 +133,13 @@ class Expression:
 @dataclass(frozen=True, kw_only=True)
 class Phases:
     """Water and air (defaults at 20 C) and the initial water region: None for a
-    single-phase scene (water everywhere, no VOF)."""
+    single-phase scene (water everywhere, no VOF). fluid = False: no fluid at all,
+    bodies only (a dry DEM scene; the domain boundary is the DEM's wall)."""
 
     water: Phase = Phase(rho=998.2, mu=1.002e-3)
     air: Phase = Phase(rho=1.204, mu=1.813e-5)
     initial: Level | Box | Expression | None = None
+    fluid: bool = True
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -433,7 +436,9 @@ class Scene:
         dims = {"3d": "3-D", "planar": "2-D planar",
                 "axisymmetric": "2-D axisymmetric (r-z)"}[self.domain.mode]
         n = self.numerics
-        if self.two_phase:
+        if not self.phases.fluid:
+            flow = "no fluid (dry)"
+        elif self.two_phase:
             sharp = f"THINC beta {n.vof_sharpening:g}" if n.vof_sharpening > 0 else "no sharpening"
             flow = f"two-phase VOF water/air ({sharp})"
         else:
@@ -444,10 +449,16 @@ class Scene:
             ball = "disc" if self.domain.mode == "planar" else "sphere"
             solid = (f"DEM {cs.n_clumps} clump{s} ({cs.n_spheres} "
                      f"{ball}{'s' if cs.n_spheres != 1 else ''}, "
-                     f"{n.dem_substeps} sub-steps) + penalty coupling (kappa {n.kappa:g})")
+                     f"{n.dem_substeps} sub-steps)")
+            if self.phases.fluid:
+                solid += f" + penalty coupling (kappa {n.kappa:g})"
         else:
             solid = "no bodies (no DEM, no coupling)"
-        line = (f"model: {dims} | {flow} | {solid} | IPCS P{n.degree}/P{n.degree - 1}")
+        line = f"model: {dims} | {flow} | {solid}"
+        if self.two_phase:  # fedem.vof.two_phase runs the monolithic solver
+            line += " | monolithic Taylor-Hood P2/P1 (BDF2, grad-div)"
+        elif self.phases.fluid:
+            line += f" | IPCS P{n.degree}/P{n.degree - 1}"
         hint = self.hint()
         return line + (f" | hint: {hint}" if hint else "")
 
@@ -461,7 +472,7 @@ class Scene:
             return ""
         inlets = any(b.kind == "velocity_inlet" for b in self.boundary.values())
         flat = init is None or isinstance(init, Level)
-        if self.bodies and flat and not inlets:
+        if self.bodies and flat and not inlets and self.phases.fluid:
             cs = self.clumps()[0]
             xs = cs.sphere_positions()
             horiz = np.concatenate([xs[:, :2], cs.x[:, :2]])
@@ -1189,6 +1200,8 @@ def _check_phases(scene: Scene, geo: Geometry) -> None:
         raise SceneError("phases.air.rho", f"{ph.air.rho:g} kg/m^3 is not lighter than the "
                          f"water ({ph.water.rho:g}); the VOF needs the heavy phase as water")
     init = ph.initial
+    if not ph.fluid:
+        _check_dry(scene, geo)
     if isinstance(init, Box):
         _check_box("phases.initial", init, geo.gdim)
     elif isinstance(init, Level) and init.level <= geo.lo[-1]:
@@ -1199,6 +1212,22 @@ def _check_phases(scene: Scene, geo: Geometry) -> None:
         if np.any(~np.isfinite(a)) or a.min() < 0 or a.max() > 1:
             raise SceneError("phases.initial.expression", f"the water fraction must lie in "
                              f"[0, 1]; {init.expression!r} gives {a.min():g} .. {a.max():g}")
+
+
+def _check_dry(scene: Scene, geo: Geometry) -> None:
+    """A scene without fluid: bodies only, walls everywhere, no flow settings."""
+    if scene.phases.initial is not None:
+        raise SceneError("phases.initial", "a scene without fluid (phases.fluid = false) "
+                         "has no water region; drop phases.initial")
+    if not scene.bodies:
+        raise SceneError("phases.fluid", "false leaves nothing to simulate: add [[bodies]] "
+                         "or drop phases.fluid")
+    if scene.domain.mode == "axisymmetric":
+        raise SceneError("domain.mode", "a scene without fluid runs the DEM in 3d or planar; "
+                         "its walls are not revolved about the axis")
+    for tag in scene.boundary:
+        raise SceneError(_join("boundary", tag), "a scene without fluid has no flow boundary "
+                         "conditions (the whole boundary is a DEM wall); drop it")
 
 
 def _place(b: Body, t, gdim: int, key: str, placed_x: list, placed_r: list):
@@ -1413,6 +1442,9 @@ def _check_output(scene: Scene, geo: Geometry) -> None:
         k = _join("output.fields", i)
         if f not in FIELDS:
             raise SceneError(k, f"unknown field {f!r}; " + _suggest(f, FIELDS))
+        if f in ("u", "p", "beta") and not scene.phases.fluid:
+            raise SceneError(k, f"{f!r} is a fluid field; a scene without fluid writes "
+                             "none: fields = []")
         if f == "alpha" and not scene.two_phase:
             raise SceneError(k, "'alpha' needs a free surface (phases.initial); drop it "
                              "from a one-phase scene")
@@ -1426,6 +1458,9 @@ def _check_output(scene: Scene, geo: Geometry) -> None:
     names = set()
     for i, g in enumerate(o.gauges):
         key = _join("output.gauges", i)
+        if not scene.two_phase:
+            raise SceneError(key, "a wave gauge reads the free surface: it needs "
+                             "phases.initial (a water/air scene)")
         if g.name in names:
             raise SceneError(_join(key, "name"), f"gauge name {g.name!r} used twice")
         names.add(g.name)
