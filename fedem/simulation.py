@@ -44,8 +44,14 @@ from mpi4py import MPI
 from . import diagnostics
 from .scene import Box, Expression, Level, Scene, SceneError, evaluate
 
-#: time-series columns of the flow and of each tracked body (per axis)
-CHECKPOINT_KEEP = 2
+CHECKPOINT_KEEP = 2  # snapshots kept in out/checkpoint
+
+# PT-SCOTCH partitions the mesh with threads by default, differently from run
+# to run (measured: a 20 x 20 square on 2 ranks, three partitions in three
+# calls); one thread makes it deterministic, so that a restarted parallel run
+# gets back the partition its checkpoint was written on (SCOTCH 7 reads this
+# at each partitioning call).
+os.environ.setdefault("SCOTCH_PTHREAD_NUMBER", "1")
 
 
 class RunStopped(RuntimeError):
@@ -261,8 +267,10 @@ class Flow:
                 "fluxes": self.solver.fluxes}
 
     def state(self) -> dict:
-        """This rank's arrays and clocks of the flow."""
+        """This rank's arrays and clocks of the flow, with its mesh nodes (to check
+        that a restart has the same mesh and partition)."""
         out = _function_arrays(self._objects()) | _scalars(self.fluid, FLUID_SCALARS, "fluid")
+        out["mesh.x"] = self.fluid.msh.geometry.x.copy()
         if self.vof is not None:
             c = dataclasses.asdict(self.vof.counters)
             out |= {f"vof.counters.{k}": np.array(v, dtype=float) for k, v in c.items()}
@@ -272,6 +280,12 @@ class Flow:
     def set_state(self, arrays: dict) -> None:
         from dolfinx import fem
 
+        x = self.fluid.msh.geometry.x
+        same = x.shape == arrays["mesh.x"].shape and np.array_equal(x, arrays["mesh.x"])
+        if not diagnostics.global_min(self.fluid.comm, [float(same)])[0]:
+            raise ValueError("checkpoint: this run's mesh or its partition over the ranks "
+                             "differs from the checkpoint's (another gmsh version or "
+                             "partitioner?); it cannot continue it")
         for name, obj in self._objects().items():
             for k, v in vars(obj).items():
                 key = f"{name}.{k}"
