@@ -589,8 +589,10 @@ class Simulation:
                     last = self.checkpoint_dir if (self.checkpoint_dir / "LATEST").exists() \
                         else None
                     where = f"; last checkpoint in {last}" if last else ""
-                    raise RunStopped(f"run stopped at step {self.step_count + 1}, t = "
-                                     f"{self.t:.6g} s: {str(e).splitlines()[0]}{where}") from None
+                    msg = str(e).splitlines()[0]
+                    if "t = " not in msg:  # the fluid's messages name step, time and CFL
+                        msg += f" (step {self.step_count + 1} from t = {self.t:.6g} s)"
+                    raise RunStopped(f"run stopped: {msg}{where}") from None
                 out = self._output_due()
                 drift = self.flow.drift() if self.flow is not None else math.nan
                 cfl = self.last_cfl if self.flow is not None else math.nan

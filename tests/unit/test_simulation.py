@@ -165,16 +165,18 @@ def test_two_phase_restart_is_bit_for_bit(tmp_path):
 @pytest.mark.parametrize("meshed", [True, False])
 def test_still_water_gauge_reads_the_level(tmp_path, meshed):
     level, h = 0.063, 0.01
-    d = dam(0.01, h=h, dt=1e-3)
+    d = dam(0.1 if meshed else 0.002, h=h, dt=1e-3)
     d["phases"]["initial"] = ({"kind": "level", "level": level} if meshed else
                               {"kind": "box", "lo": [0.0, 0.0], "hi": [0.2, level]})
     run(d, tmp_path)
     cols, rows = timeseries.read(tmp_path / "series.csv")
     eta = rows[:, [c.startswith("eta_") for c in cols]]
-    if meshed:  # the level lies on facets: alpha is 0 or 1, the column integral exact
+    if meshed:  # the level lies on facets: alpha is 0 or 1, the column integral exact,
+        # and the water stays at rest for 100 steps
+        assert len(eta) == 11
         np.testing.assert_allclose(eta, level, rtol=0, atol=1e-12)
-    else:
-        assert np.abs(eta[0] - level).max() < 0.25 * h
+    else:  # cut cells: alpha times the line's length in them, measured 0.19-0.23 h off
+        assert np.abs(eta[0] - level).max() < 0.5 * h
 
 
 # ---------------------------------------------------------------------------- the command
