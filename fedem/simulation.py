@@ -300,12 +300,25 @@ class Flow:
             _set_scalars(self.vof, ("t", "volume0"), "vof", arrays)
 
 
-def build_dem(scene: Scene, domain, dt: float):
+#: below this many spheres the DEM runs on one numba thread: a threaded step pays
+#: ~0.1 ms of parallel-region overhead (measured with the cores shared: one disc
+#: 175 us a step on 2 threads, 7 us on 1; benchmarks/dem_deposition gains from
+#: threads only from ~10^4 spheres). Any thread count gives the same bits.
+DEM_THREADS_MIN_SPHERES = 5000
+
+
+def build_dem(scene: Scene, domain, dt: float, comm=MPI.COMM_WORLD):
     """Stage 1: the DEM of the scene's bodies, with the whole mesh boundary as its
-    walls (one wall material: the first body's), sub-step dt / dem_substeps."""
+    walls (one wall material: the first body's), sub-step dt / dem_substeps. On
+    several ranks (each replicates the DEM, the ranks fill the cores) and for
+    small scenes it runs on one thread."""
+    import numba
+
     from .dem import DEM
 
     cs, mats, _ = scene.clumps()
+    if comm.size > 1 or cs.n_spheres < DEM_THREADS_MIN_SPHERES:
+        numba.set_num_threads(1)
     g = np.zeros(3)
     g[: scene.gdim] = scene.g
     walls = domain.walls
@@ -390,7 +403,7 @@ class Simulation:
         self.domain = build_domain(scene, comm)
         self.flow = Flow(scene, self.domain) if scene.phases.fluid else None
         self.dt_fixed = scene.time.dt if scene.time.dt is not None else scene.time.dt_max
-        self.dem = build_dem(scene, self.domain, self._dem_dt0()) if scene.bodies else None
+        self.dem = build_dem(scene, self.domain, self._dem_dt0(), comm) if scene.bodies else None
         self.projection = None  # fedem.coupling (issue #5): bodies in a fluid
         self.forces = None
         self.t, self.step_count, self.n_out, self.segment = 0.0, 0, 0, 0

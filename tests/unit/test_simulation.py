@@ -81,21 +81,19 @@ def fedem(*args, **kw):
                           capture_output=True, text=True, cwd=ROOT, env=env, timeout=600, **kw)
 
 
-def assert_same_checkpoints(a, b, skip=("vof.counters.wall_s",)):
+#: not state: the wall-clock counter, and the DEM's per-pair force scratch (written
+#: for every touching pair in each force evaluation before it is read; np.empty
+#: rows otherwise, and unused by the one-thread path)
+NOT_STATE = ("vof.counters.wall_s", "dem._p_buf", "dem._p_f", "dem._p_ti", "dem._p_tj",
+             "dem._p_en")
+
+
+def assert_same_checkpoints(a, b, skip=NOT_STATE):
     ca, cb = checkpoint.read(a), checkpoint.read(b)
     assert (ca.t, ca.step) == (cb.t, cb.step)
     for part in ("fields", "dem"):
         A, B = getattr(ca, part), getattr(cb, part)
         assert sorted(A) == sorted(B)
-        if "dem._p_buf" in A:
-            # per-pair force rows hold state only while the pair touches: the DEM
-            # leaves separated pairs' rows (and np.empty's spare rows) as they were
-            touch = A["dem._touch"] != 0
-            for k in ("_p_f", "_p_ti", "_p_tj", "_p_en"):
-                A["dem." + k], B["dem." + k] = A["dem." + k][touch], B["dem." + k][touch]
-            n = len(touch)
-            for X in (A, B):
-                X["dem._p_buf"] = X["dem._p_buf"][:n][touch]
         diff = [k for k in A if k not in skip and not np.array_equal(A[k], B[k], equal_nan=True)]
         assert not diff, f"{part} arrays differ after restart: {diff}"
     return ca
