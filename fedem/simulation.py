@@ -17,15 +17,18 @@ resolved coupling of issue #5 (stages 2 and 4), which is being built in
 fedem.coupling; until it lands such a scene is refused with a one-line
 SceneError naming ``bodies``, before anything is built.
 
-Restart is bit for bit: a checkpoint holds every array the stages step
-(the fluid's velocity and pressure levels and step history, the VOF's alpha,
-densities and counters, the DEM's whole state including its contact lists and
-spring history) and the loop's own clock, and a restarted run rebuilds the
-same objects on the same partition and overwrites their state. Time steps
-are never shortened to land on output times or on time.end (outputs are
-written at the first step at or after each output time; the run ends at the
-first step at or after end), so a run to T/2 followed by a restart to T takes
-exactly the steps of a run to T.
+Restart: a checkpoint holds every array the stages step (the fluid's
+velocity and pressure levels and step history, the VOF's alpha, densities
+and counters, the DEM's whole state including its contact lists and spring
+history) and the loop's own clock; a restarted run rebuilds the same objects
+on the same partition and overwrites their state. Time steps are never
+shortened to land on output times or on time.end (outputs are written at the
+first step at or after each output time; the run ends at the first step at or
+after end), so a run to T/2 followed by a restart to T takes exactly the steps
+of a run to T: bit for bit on one rank, and for the replicated DEM on any
+number. On several ranks the flow continues to round-off only, as two
+identical parallel runs already differ by round-off (MUMPS' parallel
+factorisation is not reproducible bit for bit).
 """
 
 from __future__ import annotations

@@ -35,7 +35,6 @@ class FieldWriter:
         gdim = msh.geometry.dim
         self._p1 = []  # (target P1 function, source)
         self.writers = []
-        self.paths = []
         p1 = []
         for name in (n for n in P1_FIELDS if n in names):
             src = functions[name]
@@ -49,7 +48,6 @@ class FieldWriter:
             if funcs:
                 path = self.dir / f"{tag}_{segment:03d}.xdmf"
                 self.writers.append(dfx.field_writer(msh.comm, str(path), msh, funcs))
-                self.paths.append(path)
 
     def write(self, t: float) -> None:
         """Write every field at time t (s)."""
