@@ -229,6 +229,14 @@ class Flow:
             from .vof import sharpening
             from .vof.two_phase import Phases, TwoPhase
 
+            # what the water/air solver cannot take is refused, not ignored
+            if n.petsc:
+                raise SceneError("numerics.petsc", "the water/air solver (monolithic, "
+                                 "MUMPS) takes no momentum/pressure/correction options")
+            if n.degree != 2:
+                raise SceneError("numerics.degree", f"the water/air solver is P2/P1; got "
+                                 f"{n.degree}")
+
             thinc = sharpening.THINC(beta=n.vof_sharpening) if n.vof_sharpening > 0 else None
             self.solver = TwoPhase(domain, conds, gravity=scene.g, time_stepping=ts,
                                    phases=Phases(rho_water=water.rho, rho_air=air.rho,

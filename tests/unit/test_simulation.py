@@ -156,8 +156,9 @@ def test_two_phase_restart_is_bit_for_bit(tmp_path):
     assert np.array_equal(rh[common], rf)
     drift = rf[:, cf.index("drift")]
     assert np.abs(drift).max() < 1e-12  # the VOF conserves water to round-off
-    assert (full / "fields" / "flow_000.xdmf").is_file()
-    assert (half / "fields" / "flow_001.xdmf").is_file()  # the restart's own segment
+    # XDMF on DOLFINx 0.5, VTX (.bp) on 0.9; the restart writes its own segment
+    assert {p.stem for p in (full / "fields").iterdir()} == {"flow_000", "phase_000"}
+    assert {"flow_001", "phase_001"} <= {p.stem for p in (half / "fields").iterdir()}
 
 
 @pytest.mark.parametrize("meshed", [True, False])
@@ -225,13 +226,15 @@ def test_blow_up_stops_with_one_line_and_keeps_the_checkpoint(tmp_path):
     assert ck.t == 0.0 and np.isfinite(ck.fields["fluid.u"]).all()
 
 
-@pytest.mark.parametrize("edit, key", [
-    (lambda d: d["time"].update(end=-1.0), "time.end"),
-    (lambda d: d["output"].update(fields=["u"]), "output.fields[0]"),
-    (lambda d: d.update(phases={"fluid": True}), "bodies"),  # bodies in water: issue #5
+@pytest.mark.parametrize("base, edit, key", [
+    (dry, lambda d: d["time"].update(end=-1.0), "time.end"),
+    (dry, lambda d: d["output"].update(fields=["u"]), "output.fields[0]"),
+    (dry, lambda d: d.update(phases={"fluid": True}), "bodies"),  # bodies in water: issue #5
+    (dam, lambda d: d["numerics"].update(degree=3), "numerics.degree"),  # not ignored
 ])
-def test_bad_scene_is_one_line_and_exit_2(tmp_path, edit, key):
-    d = dry()
+def test_bad_scene_is_one_line_and_exit_2(tmp_path, base, edit, key):
+    d = base(0.01)
+    d.setdefault("numerics", {})
     edit(d)
     p = tmp_path / "bad.toml"
     from fedem.scene import dumps_toml
