@@ -161,6 +161,23 @@ def test_two_phase_restart_is_bit_for_bit(tmp_path):
     assert {"flow_001", "phase_001"} <= {p.stem for p in (half / "fields").iterdir()}
 
 
+def test_one_phase_restart_is_bit_for_bit(tmp_path):
+    def channel(end):  # Poiseuille inflow (an expression of y), do-nothing outlet
+        return {"gravity": [0.0, 0.0], "time": {"end": end, "cfl": 0.5, "dt_max": 0.05},
+                "domain": {"builder": "tank", "mode": "planar",
+                           "params": {"size": [0.4, 0.1], "h": 0.02}},
+                "boundary": {"left": {"kind": "velocity_inlet",
+                                      "value": ["40 * y * (0.1 - y)", 0.0]},
+                             "right": {"kind": "outlet"}},
+                "output": {"interval": 0.1, "fields": ["u", "p"]}}
+
+    run(channel(0.6), tmp_path / "full")
+    run(channel(0.3), tmp_path / "half")
+    run(channel(0.6), tmp_path / "half", restart=tmp_path / "half")
+    ck = assert_same_checkpoints(tmp_path / "full" / "checkpoint", tmp_path / "half" / "checkpoint")
+    assert ck.step == 12 and "vof.alpha" not in ck.fields  # IPCS alone, no VOF
+
+
 @pytest.mark.parametrize("meshed", [True, False])
 def test_still_water_gauge_reads_the_level(tmp_path, meshed):
     level, h = 0.063, 0.01
