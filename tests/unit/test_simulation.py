@@ -269,3 +269,16 @@ def test_restart_refuses_another_scene(tmp_path):
     other["numerics"]["dem_substeps"] = 50
     with pytest.raises(SceneError, match=r"^numerics.dem_substeps: differs from the scene"):
         run(other, tmp_path, restart=tmp_path)
+
+
+def test_grains_demo_scene_only_loses_energy(tmp_path):
+    """demos/scenes/grains.toml (0.4 s of it): gravity does the only work, contacts
+    dissipate (e = 0.3, friction), so the total energy never exceeds its start."""
+    import dataclasses
+
+    s = Scene.from_toml(ROOT / "demos" / "scenes" / "grains.toml")
+    s = dataclasses.replace(s, time=dataclasses.replace(s.time, end=0.4))
+    Simulation(s, tmp_path, progress=False).run()
+    cols, rows = timeseries.read(tmp_path / "series.csv")
+    E = rows[:, cols.index("dem_energy")]
+    assert np.all(E <= E[0] * (1 + 1e-9)) and E[-1] < 0.97 * E[0]
