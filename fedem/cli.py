@@ -113,6 +113,11 @@ def _run(args) -> int:
         if rank0:
             print(f"fedem run: {e}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # before the loop (or a second Ctrl-C): nothing to save
+        if rank0:
+            print(f"fedem run: interrupted without a new checkpoint (the last one, if any, "
+                  f"is in {out / 'checkpoint'})", file=sys.stderr)
+        return 130
     if rank0:
         if res["reason"] == "interrupted":
             print(f"fedem run: interrupted at t = {res['t']:.6g} s (step {res['steps']}); "

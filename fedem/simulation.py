@@ -385,6 +385,7 @@ class Progress:
         if self.tty:
             self.stream.write("\n")
             self.stream.flush()
+            self.tty = False  # once
 
 
 # ============================================================================ simulation
