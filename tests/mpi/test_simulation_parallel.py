@@ -52,7 +52,7 @@ def test_two_phase_two_ranks_match_serial_and_restart_continues(tmp_path):
     assert np.abs(s2[:, c2.index("drift")]).max() < 1e-12
     gauges = [i for i, c in enumerate(c1) if c.startswith("eta_")]
     assert s1[0, gauges[0]] == pytest.approx(0.1, abs=0.005)  # the column, 10 cm
-    np.testing.assert_allclose(s2[:, gauges], s1[:, gauges], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(s2[:, gauges], s1[:, gauges], rtol=0, atol=1e-12)  # 7e-16
     # the restart continued the same run on the same partition: as close to the
     # uninterrupted one as two 2-rank runs are to each other (round-off)
     m = close_snapshots(tmp_path / "two" / "checkpoint", tmp_path / "two_half" / "checkpoint")
