@@ -68,7 +68,8 @@ class CoupledNS:
     time_stepping: TimeStepping; petsc: options of the linear solve (default LU);
     rho_n: a Function holding the previous step's density: switches to the
     energy-stable BDF1 inertia for variable density (see the module docstring);
-    grad_div: c of the grad-div term c rho h^2/dt (div u, div v) (0 = off).
+    grad_div: c of the grad-div term c rho h^2/dt (div u, div v) (0 = off);
+    penalty: implicit forcing with ``term(u, v, rho, dt, mu)`` (as in IPCS), acting on u.
     Exposes the same state and step interface as IPCS (u, p, t, step, next_dt, cfl).
     """
 
@@ -90,8 +91,9 @@ class CoupledNS:
 
     def __init__(self, domain, conditions, *, rho=1.0, mu=1e-3, gravity=None,
                  time_stepping: TimeStepping | None = None, petsc=None, degree=2,
-                 rho_n=None, grad_div: float = 0.0):
+                 rho_n=None, grad_div: float = 0.0, penalty=None):
         msh = domain.mesh
+        self.penalty = penalty
         self.domain, self.msh, self.comm = domain, msh, msh.comm
         gdim = msh.geometry.dim
         self.gdim = gdim
@@ -115,6 +117,7 @@ class CoupledNS:
         self.g = fem.Constant(msh, PETSc.ScalarType(tuple(g)))
         self.u = fem.Function(V, name="u")
         self.u_n, self.u_nm1 = fem.Function(V), fem.Function(V)
+        self.u_penalised = self.u  # the velocity the penalty forcing acts on
         self.p = fem.Function(Q, name="p")
         self.p_n = fem.Function(Q)
         self.w = fem.Function(W)
@@ -221,6 +224,8 @@ class CoupledNS:
              + mu * self.strain_inner(u, v)
              - p * self.div(v) - q * self.div(u)
              - rho * ufl.dot(self.g, v)) * wr * dx
+        if self.penalty is not None:
+            F += self.penalty.term(u, v, rho, dt, mu) * wr * dx
         ds = self.built.ds
         if self.rho_n is not None:
             for tid, _ in self.open:  # the boundary part of the skew form

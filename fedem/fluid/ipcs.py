@@ -108,15 +108,19 @@ class IPCS:
     "constant" (k = 1/rho_min; the default for a float rho);
     rho_min: lower bound of rho for "constant" (defaults to rho when rho is a float);
     gravity: (gdim,) m/s^2; body_force: optional UFL vector (N/m^3);
-    petsc: {"momentum"|"pressure"|"correction": {option: value}} overrides.
+    petsc: {"momentum"|"pressure"|"correction": {option: value}} overrides;
+    penalty: an object whose ``term(u, v, rho, dt, mu)`` is an implicit forcing
+    integrand (fedem.coupling.forcing.Penalty), added to the predictor; the
+    velocity it acted on is ``u_penalised`` (u*).
     """
 
     _prefix_count = 0
 
     def __init__(self, domain, conditions, *, rho=1.0, mu=1e-3, rho_min=None,
                  gravity=None, body_force=None, time_stepping=TimeStepping(dt=1e-3),
-                 petsc=None, degree=2, pressure=None):
+                 petsc=None, degree=2, pressure=None, penalty=None):
         msh = domain.mesh
+        self.penalty = penalty
         self.domain, self.msh, self.comm = domain, msh, msh.comm
         gdim = msh.geometry.dim
         self.gdim = gdim
@@ -155,6 +159,7 @@ class IPCS:
         self.u_n = fem.Function(V)
         self.u_nm1 = fem.Function(V)
         self.u_star = fem.Function(V)
+        self.u_penalised = self.u_star  # the velocity the penalty forcing acts on
         self.p = fem.Function(Q, name="p")
         self.p_n = fem.Function(Q)
         self.phi = fem.Function(Q)
@@ -204,6 +209,8 @@ class IPCS:
              + mu * self.strain_inner(u, v)
              - self.p_n * self.div(v)
              - ufl.dot(f, v)) * wr * dx
+        if self.penalty is not None:
+            F += self.penalty.term(u, v, rho, dt, mu) * wr * dx
         for term in self.built.lhs_terms:
             F += term(u, v)
         for term in self.built.pressure_terms:

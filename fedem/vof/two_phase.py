@@ -104,7 +104,9 @@ class TwoPhase:
     large density ratios, kept for the stability map) with pressure "variable"
     or "constant" (rho_min = rho_air); inertia: "bdf2" or "energy" and
     grad_div (c of c rho h^2/dt (div u, div v)) for the coupled solver;
-    petsc: linear-solver option overrides.
+    petsc: linear-solver option overrides; penalty: the implicit body forcing
+    of fedem.coupling (fedem.coupling.Penalty), handed to the fluid solver: the
+    VOF is then advected with the penalised velocity.
     """
 
     def __init__(self, domain, conditions, *, gravity, phases: Phases = DEFAULT_PHASES,
@@ -112,7 +114,7 @@ class TwoPhase:
                  sharpening: THINC | None = DEFAULT_SHARPENING, vof_cfl: float = 0.5,
                  alpha_inflow: dict | None = None, pressure: str = "variable",
                  solver: str = "coupled", inertia: str = "bdf2", grad_div: float = 0.1,
-                 petsc=None):
+                 petsc=None, penalty=None):
         if domain.axisymmetric:
             raise NotImplementedError("two-phase flow: the VOF has no axisymmetric "
                                       "(r-weighted) fluxes yet")
@@ -129,12 +131,12 @@ class TwoPhase:
             self.fluid = CoupledNS(domain, conditions, rho=self.rho, mu=self.mu,
                                    gravity=gravity, time_stepping=time_stepping, petsc=petsc,
                                    rho_n=self.rho_n if inertia == "energy" else None,
-                                   grad_div=grad_div)
+                                   grad_div=grad_div, penalty=penalty)
         elif solver == "ipcs":
             rho_min = phases.rho_air if pressure == "constant" else None
             self.fluid = IPCS(domain, conditions, rho=self.rho, mu=self.mu, rho_min=rho_min,
                               pressure=pressure, gravity=gravity, time_stepping=time_stepping,
-                              petsc=petsc)
+                              petsc=petsc, penalty=penalty)
         else:
             raise ValueError(f"solver must be 'coupled' or 'ipcs', got {solver!r}")
         open_tags = [c.tag for c in conditions if isinstance(c, (bcmod.Outlet, bcmod.OpenTop))]
@@ -185,11 +187,11 @@ class TwoPhase:
             dt = min(dt, f.ts.cfl * f.h_min / self.wave_speed)
         return dt
 
-    def step(self) -> TwoPhaseStep:
-        """One coupled step; dt from :meth:`next_dt`."""
+    def step(self, dt: float | None = None) -> TwoPhaseStep:
+        """One coupled step of dt (s; default from :meth:`next_dt`)."""
         tic = time.perf_counter()
         f = self.fluid
-        dt = self.next_dt()
+        dt = self.next_dt() if dt is None else float(dt)
         F = self.fluxes(fluxes.from_function(self.vof.faces, f.u))
         t2 = time.perf_counter()
         info = self.vof.advance(F, dt, t=f.t)

@@ -1,0 +1,175 @@
+"""Hydrodynamic force and torque on each clump, from the penalty reaction.
+
+The fluid inside a body is fictitious but obeys the same momentum equation
+as the rest, with the penalty density f_s of :mod:`fedem.coupling.forcing`.
+Integrating it over the body (beta-weighted) gives the surface traction of
+the real fluid on the body (Uhlmann 2005; with the enclosed-fluid inertia
+taken from the field itself as Kempe & Froehlich 2012 do, which keeps
+bodies down to rho_p/rho_f ~ 0.3 stable where the rigid-body estimate
+fails near 1.2):
+
+    F = -int rho beta (u_s - u)/(kappa dt) dV + d/dt int rho beta u dV - (int rho beta dV) g
+    T = -int r x f_s dV + d/dt int r x rho beta u dV - (int rho beta r dV) x g,
+    r = x - x_c.
+
+The last terms remove the weight of the fictitious fluid that the solver
+carries inside the body: what remains is buoyancy, drag, lift and added
+mass; the DEM adds the body's own weight. A body at rest in still water
+feels -rho_w V g, its buoyancy (tested to the projection's volume error).
+Each owned cell counts for the clump with the largest share of it
+(Projection.clump_id); the sums are reduced over MPI ranks, so every rank
+holds the same forces for its replicated DEM.
+
+The time derivative is the fluid's own BDF formula over the enclosed
+momenta P^k = int rho beta^k u^k of the last steps,
+(a0 P^n+1 + a1 P^n + a2 P^n-1)/dt, and u^n+1 is the end-of-step velocity
+while f_s acted on the predictor u* (IPCS): summed, the predictor and the
+correction are the discrete momentum balance with p^n+1, so F is the
+discrete surface force, without the one-step mismatch a first difference
+leaves against BDF2 (a body lagging by (a0 - 1) rho V dv/dt, an explicit
+added mass that made a viscous-dominated sphere oscillate and blow up).
+
+Axisymmetric meshes: the integrals run over the revolution (2 pi int r dA)
+and only the axial force is non-zero; planar meshes: per metre of depth,
+as the disc's mass. Units SI: N and N m, world frame, torque about the
+centre of mass.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+
+from .. import _dolfinx as dfx
+
+
+class HydroForces:
+    """Per-clump hydrodynamic force and torque from a Penalty and a fluid solver.
+
+    penalty: the :class:`~fedem.coupling.forcing.Penalty` given to the fluid;
+    fluid: IPCS or CoupledNS (reads rho, u, u_penalised, dt_c, the BDF
+    coefficients a, g, wr).
+    The constructor stores the enclosed momentum of the initial state and sets
+    the force to the initial buoyancy (a body at rest in fluid at rest; the
+    penalty and inertia parts need a step to be measured); call
+    :meth:`compute` once after every fluid step. After it: ``force``,
+    ``torque`` (nc, 3) and the parts ``penalty_force``, ``inertia_force``,
+    ``buoyancy`` (nc, 3), N.
+    """
+
+    def __init__(self, penalty, fluid):
+        self.penalty, self.fluid = penalty, fluid
+        proj = penalty.projection
+        self.projection = proj
+        msh = proj.mesh
+        self.comm = msh.comm
+        self.gdim = g = msh.geometry.dim
+        self.axisymmetric = penalty.axisymmetric
+        self.nc = proj.clumps.n_clumps
+        rho, beta = fluid.rho, penalty.beta
+        f = penalty.density(fluid.u_penalised, rho, fluid.dt_c, fluid.mu)
+        mu = rho * beta * fluid.u
+        m = rho * beta
+        x = ufl.SpatialCoordinate(msh)
+        r = x - penalty.centre
+        comps = [f[i] for i in range(g)] + [mu[i] for i in range(g)] + [m]
+        if self.axisymmetric:
+            self._n_rot = 0
+        elif g == 2:
+            self._n_rot = 1
+            comps += [r[0] * f[1] - r[1] * f[0], r[0] * mu[1] - r[1] * mu[0],
+                      m * r[0], m * r[1]]
+        else:
+            self._n_rot = 3
+            rf, rm = ufl.cross(r, f), ufl.cross(r, mu)
+            comps += [rf[i] for i in range(3)] + [rm[i] for i in range(3)] + \
+                     [m * r[i] for i in range(3)]
+        self.n_comp = len(comps)
+        W = dfx.function_space(msh, "DG", 0, (self.n_comp,))
+        w = ufl.TestFunction(W)
+        self._form = dfx.form(ufl.inner(ufl.as_vector(comps), w) * fluid.wr * ufl.dx)
+        self._vec = fem.Function(W)
+        self._block = dfx.cell_dofs(W)[:proj.n_owned, 0]
+        self.force = np.zeros((self.nc, 3))
+        self.torque = np.zeros((self.nc, 3))
+        self.penalty_force = np.zeros((self.nc, 3))
+        self.inertia_force = np.zeros((self.nc, 3))
+        self.buoyancy = np.zeros((self.nc, 3))
+        _, mom, ang, _, first, mass = self._integrals()
+        self._history = [(mom, ang), (mom, ang)]  # (P, L) at steps n and n-1
+        self.buoyancy, g_torque = self._weight(first, mass)
+        self.force = self.buoyancy.copy()
+        self.torque = -g_torque
+
+    def _sums(self) -> np.ndarray:
+        """(nc, n_comp) per-clump integrals over the owned cells of all ranks."""
+        v = self._vec
+        v.x.array[:] = 0.0
+        dfx.fem_petsc.assemble_vector(dfx.petsc_vec(v), self._form)
+        cells = v.x.array.reshape(-1, self.n_comp)[self._block]
+        ids = self.projection.clump_id
+        body = ids >= 0
+        out = np.zeros((self.nc, self.n_comp))
+        np.add.at(out, ids[body], cells[body])
+        out = self.comm.allreduce(out, op=MPI.SUM)
+        return 2.0 * math.pi * out if self.axisymmetric else out
+
+    def _world(self, a: np.ndarray, rotational: bool = False) -> np.ndarray:
+        """Mesh-frame components (nc, k) as world vectors (nc, 3)."""
+        out = np.zeros((self.nc, 3))
+        if self.axisymmetric:
+            if not rotational:
+                out[:, 2] = a[:, 1]
+        elif self.gdim == 2:
+            if rotational:
+                out[:, 2] = a[:, 0]
+            else:
+                out[:, :2] = a
+        else:
+            out[:] = a
+        return out
+
+    def _integrals(self):
+        """World-frame (int f_s, int rho beta u, int r x rho beta u, int r x f_s,
+        int rho beta r (mesh frame), int rho beta) per clump."""
+        s = self._sums()
+        g, nr = self.gdim, self._n_rot
+        pen = self._world(s[:, :g])
+        mom = self._world(s[:, g:2 * g])
+        mass = s[:, 2 * g]
+        k = 2 * g + 1
+        t_pen = self._world(s[:, k:k + nr], True)
+        ang = self._world(s[:, k + nr:k + 2 * nr], True)
+        first = s[:, k + 2 * nr:]
+        return pen, mom, ang, t_pen, first, mass
+
+    def _weight(self, first, mass):
+        """Buoyancy (nc, 3) N and the torque (nc, 3) N m of the enclosed fluid's weight."""
+        g_mesh = np.asarray(self.fluid.g.value, dtype=float)
+        buoyancy = -mass[:, None] * self._world(g_mesh[None, :])[0][None, :]
+        g_torque = np.zeros((self.nc, 3))
+        if self._n_rot == 1:
+            g_torque[:, 2] = first[:, 0] * g_mesh[1] - first[:, 1] * g_mesh[0]
+        elif self._n_rot == 3:
+            g_torque = np.cross(first, g_mesh[None, :])
+        return buoyancy, g_torque
+
+    def compute(self) -> tuple[np.ndarray, np.ndarray]:
+        """Force and torque (nc, 3) N, N m on every clump after the fluid step just
+        taken (dt = the fluid's dt). Collective."""
+        dt = float(self.fluid.dt_c.value)
+        pen, mom, ang, t_pen, first, mass = self._integrals()
+        self.buoyancy, g_torque = self._weight(first, mass)
+        a0, a1, a2 = (float(c.value) for c in self.fluid.a)
+        (p1, l1), (p2, l2) = self._history
+        self.penalty_force = -pen
+        self.inertia_force = (a0 * mom + a1 * p1 + a2 * p2) / dt
+        self.force = self.penalty_force + self.inertia_force + self.buoyancy
+        if self._n_rot:
+            self.torque = -t_pen + (a0 * ang + a1 * l1 + a2 * l2) / dt - g_torque
+        self._history = [(mom, ang), (p1, l1)]
+        return self.force, self.torque

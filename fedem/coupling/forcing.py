@@ -1,0 +1,124 @@
+"""Penalty forcing: the fluid inside a body is driven to the body's rigid velocity.
+
+The momentum equation of the fluid solvers gets
+
+    f_s = rho beta (u_s - u) / (kappa dt)
+
+implicit in u (the IPCS predictor, or the monolithic solve), with beta the
+solid fraction of :class:`~fedem.coupling.projection.Projection` and u_s
+the rigid velocity v + omega x (x - x_c) of the clump that occupies the
+cell. u_s is represented exactly inside each cell: the clump's v, omega
+and centre are DG0 coefficients and x the spatial coordinate, so a
+rotating body is forced with its linear velocity field, not a cell
+average. kappa = 1 relaxes the predictor halfway to u_s in a step of a
+fully covered cell (rho a0 u/dt + rho (u - u_s)/dt); smaller kappa forces
+harder. Whatever kappa, the force on the body is the reaction of what was
+applied (:mod:`fedem.coupling.forces`), so momentum is exchanged
+consistently.
+
+Frames as in the projection: 3-D and 2-D planar meshes share the DEM's
+world frame (2-D: omega = (0, 0, w)); axisymmetric meshes (r, z) map to
+the world point (r, 0, z), bodies sit on the axis and only their axial
+velocity enters (a spin about the axis would be swirl, which the r-z
+solvers do not carry). Units SI.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from petsc4py import PETSc
+
+from .. import _dolfinx as dfx
+
+WEIGHTS = ("linear", "blend")
+BLEND_FLOOR = 1e-3  # chi = beta / (1 - beta + floor): 1e3 in fully covered cells
+
+
+class Penalty:
+    """The implicit penalty term of the fluid solvers, from a Projection.
+
+    projection: the :class:`~fedem.coupling.projection.Projection` of the
+    clumps (its beta and clump_id are read at :meth:`update`); kappa: the
+    relaxation factor (dimensionless, > 0; default 1).
+
+    Pass it to ``IPCS(..., penalty=)`` or ``CoupledNS(..., penalty=)``; call
+    :meth:`update` after every ``projection.update()`` and before the fluid
+    step. Attributes: ``beta`` (DG0 solid fraction), ``u_s`` (UFL rigid
+    velocity, m/s), ``velocity``, ``centre`` (DG0 vector, m/s and m) and
+    ``omega`` (DG0, rad/s; scalar in 2-D, absent in axisymmetric mode).
+    """
+
+    def __init__(self, projection, *, kappa: float = 1.0, weight: str = "linear"):
+        if not kappa > 0.0:
+            raise ValueError(f"penalty: kappa must be > 0, got {kappa!r}")
+        if weight not in WEIGHTS:
+            raise ValueError(f"penalty: weight must be one of {WEIGHTS}, got {weight!r}")
+        self.weight = weight
+        self.projection = projection
+        msh = projection.mesh
+        self.mesh, self.gdim = msh, msh.geometry.dim
+        self.axisymmetric = projection.axisymmetric
+        self.kappa = fem.Constant(msh, PETSc.ScalarType(kappa))
+        self.beta = projection.beta
+        gdim = self.gdim
+        self.velocity = fem.Function(dfx.function_space(msh, "DG", 0, (gdim,)), name="u_body")
+        self.centre = fem.Function(dfx.function_space(msh, "DG", 0, (gdim,)))
+        x = ufl.SpatialCoordinate(msh)
+        if self.axisymmetric:
+            self.omega = None
+            self.u_s = self.velocity
+        elif gdim == 2:
+            self.omega = fem.Function(dfx.function_space(msh, "DG", 0))
+            d = x - self.centre
+            self.u_s = self.velocity + self.omega * ufl.as_vector((-d[1], d[0]))
+        else:
+            self.omega = fem.Function(dfx.function_space(msh, "DG", 0, (3,)))
+            self.u_s = self.velocity + ufl.cross(self.omega, x - self.centre)
+        self._block = dfx.cell_dofs(self.velocity.function_space)[:projection.n_owned, 0]
+        b = self.beta
+        self.chi = b if weight == "linear" else b / (1.0 - b + BLEND_FLOOR)
+        self.update()
+
+    def density(self, u, rho, dt, mu):
+        """The force density f_s = rho chi (u_s - u) / tau, N/m^3, with the
+        relaxation time tau = kappa / (1/dt + mu / (rho h^2)) (module docstring)."""
+        h = ufl.CellDiameter(self.mesh)
+        tau = self.kappa / (1.0 / dt + mu / (rho * h * h))
+        return rho * self.chi / tau * (self.u_s - u)
+
+    def term(self, u, v, rho, dt, mu):
+        """The integrand -f_s . v (the solvers multiply it by their measure; u the
+        trial velocity, v the test function; rho, mu the fluid's)."""
+        return -ufl.dot(self.density(u, rho, dt, mu), v)
+
+    def world_to_mesh(self, a: np.ndarray) -> np.ndarray:
+        """World vectors (n, 3) in mesh components (n, gdim): axisymmetric (x_r, x_z)
+        = (0, a_z) for the axial motion; planar (a_x, a_y)."""
+        if self.axisymmetric:
+            out = np.zeros((len(a), 2))
+            out[:, 1] = a[:, 2]
+            return out
+        return a[:, : self.gdim]
+
+    def update(self) -> None:
+        """Fill the rigid-motion coefficients of every owned cell from its clump
+        (zero where no body), then the ghosts. Collective."""
+        c, ids = self.projection.clumps, self.projection.clump_id
+        body = ids >= 0
+        k = ids[body]
+        b = self._block[body]
+        g = self.gdim
+        for f, src in ((self.velocity, c.v), (self.centre, c.x)):
+            a = f.x.array.reshape(-1, g)
+            a[self._block] = 0.0
+            a[b] = self.world_to_mesh(src[k])
+        if self.omega is not None:
+            n = 1 if g == 2 else 3
+            a = self.omega.x.array.reshape(-1, n)
+            a[self._block] = 0.0
+            a[b] = c.omega[k, 2:3] if g == 2 else c.omega[k]
+        for f in (self.velocity, self.centre, self.omega):
+            if f is not None:
+                f.x.scatter_forward()

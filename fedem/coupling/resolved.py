@@ -1,0 +1,200 @@
+"""One resolved CFD-DEM step, t^n -> t^n+1, in the order of DESIGN.md:
+
+1. dem: m sub-steps over dt with the hydrodynamic force of step n held;
+2. projection: beta^n+1 and the rigid-motion coefficients of u_s^n+1;
+3. (vof, when the flow is two-phase: inside the flow's own step);
+4. fluid: one step with the penalty implicit;
+5. forces: the hydrodynamic force and torque for step n+1.
+
+dt is the flow's (CFL rule) and at most what keeps each body's travel in a
+step, |v| dt + |a| dt^2/2, below ``body_cfl`` h_min (a from the held force
+and gravity, which also bounds the first step out of rest); the
+DEM sub-steps are dt / m with m the smallest count that keeps them under
+the DEM's critical step (dem.dt_safety x Rayleigh), or m = 1 in free flight:
+when the DEM's Verlet lists hold no sphere pair and no wall candidate and
+no sphere can travel half the skin within dt, no contact can start, and one
+velocity-Verlet step under the held force is as exact as many.
+
+Light bodies (virtual mass, Schwarz, Kempe & Froehlich 2015): the explicit
+exchange above makes the body respond to the force of the previous step;
+for rho_p/rho_f below about 1 that lag amplifies (the enclosed-fluid
+inertia d/dt int rho u is larger than the body's own). With
+``virtual_mass`` = C_V > 0 the body is advanced with the mass
+m + C_V rho_f V and the extra term C_V rho_f V a^n (a^n its acceleration
+over the last step) is added to the force, which is consistent (it cancels
+as dt -> 0) and damps the lag; the rotation likewise with the inertia.
+Units SI.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..fluid.ipcs import SolverDivergedError
+from .forces import HydroForces
+
+#: consecutive steps of a sign-flipping, growing body acceleration that stop a run
+OSCILLATION_STEPS = 6
+
+
+class CouplingUnstableError(SolverDivergedError):
+    """The explicit fluid-body exchange amplifies: a body's acceleration flips sign
+    and grows step after step (light bodies without virtual mass, mostly)."""
+
+
+@dataclass
+class CoupledStep:
+    step: int
+    t: float  # s
+    dt: float  # s
+    cfl: float  # fluid CFL of u^n+1
+    dem_substeps: int
+    body_speed: float  # largest clump speed, m/s
+    wall_s: float
+
+
+class ResolvedCoupling:
+    """Advance a DEM and a flow together (see the module docstring).
+
+    dem: fedem.dem.DEM (replicated on every rank); projection:
+    fedem.coupling.Projection of dem.clumps; penalty: the
+    fedem.coupling.Penalty given to the fluid; flow: the fluid solver (IPCS,
+    CoupledNS) or a fedem.vof.TwoPhase built with that penalty.
+    body_cfl: largest body travel per step in units of the smallest cell;
+    virtual_mass: C_V of the light-body stabilisation (0 = off);
+    rho_fluid: the fluid density of the virtual mass (kg/m^3).
+    ``wall_s`` accumulates the wall time of each stage (dem, projection,
+    fluid, forces) so the projection's share of a step can be reported.
+    """
+
+    def __init__(self, dem, projection, penalty, flow, *, body_cfl: float = 0.5,
+                 virtual_mass: float = 0.0, rho_fluid: float = 1000.0):
+        self.dem, self.projection, self.penalty, self.flow = dem, projection, penalty, flow
+        self.fluid = getattr(flow, "fluid", flow)
+        if not body_cfl > 0.0:
+            raise ValueError(f"body_cfl must be > 0, got {body_cfl!r}")
+        if virtual_mass < 0.0:
+            raise ValueError(f"virtual_mass must be >= 0, got {virtual_mass!r}")
+        self.body_cfl = float(body_cfl)
+        self.forces = HydroForces(penalty, self.fluid)
+        c = dem.clumps
+        self.mass = c.mass.copy()
+        self.inertia = c.inertia.copy()
+        self.virtual_mass = float(virtual_mass)
+        self.rho_fluid = float(rho_fluid)
+        self.m_v = self.virtual_mass * rho_fluid * c.volume
+        self.I_v = self.virtual_mass * rho_fluid / c.density[:, None] * c.inertia
+        self._accel = np.zeros((c.n_clumps, 3))
+        self._flips = np.zeros(c.n_clumps, dtype=np.int64)
+        self._alpha = np.zeros((c.n_clumps, 3))
+        self.dem_dt_max = dem.dt_safety * dem.dt_rayleigh
+        self.wall_s = {"dem": 0.0, "projection": 0.0, "fluid": 0.0, "forces": 0.0}
+        self.step_count = 0
+
+    @property
+    def t(self) -> float:
+        return self.fluid.t
+
+    def next_dt(self) -> float:
+        """The flow's dt, limited so that no body travels more than body_cfl h_min
+        in a step, |v| dt + |a| dt^2 / 2 <= body_cfl h_min, a the acceleration
+        of the held force and gravity (s)."""
+        dt = self.flow.next_dt()
+        c = self.dem.clumps
+        if c.n_clumps:
+            v = np.linalg.norm(c.v, axis=1)
+            a = np.linalg.norm(self.forces.force / self.mass[:, None] + self.dem.gravity,
+                               axis=1)
+            s = self.body_cfl * self.fluid.h_min
+            # the positive root of a/2 dt^2 + v dt - s = 0, per clump
+            lim = 2.0 * s / (v + np.sqrt(v * v + 2.0 * a * s))
+            dt = min(dt, float(lim.min()))
+        return dt
+
+    def _free_flight(self, dt: float) -> bool:
+        """No contact can start within dt (see the module docstring)."""
+        dem, c = self.dem, self.dem.clumps
+        if len(dem._pair_i) or len(dem._wc_face):
+            return False
+        a = np.linalg.norm(self.forces.force / self.mass[:, None] + dem.gravity, axis=1)
+        arm = np.linalg.norm(c.offset, axis=1).max() if c.n_spheres else 0.0
+        reach = (np.linalg.norm(c.v, axis=1) + 0.5 * a * dt
+                 + np.linalg.norm(c.omega, axis=1) * arm).max() * dt
+        return reach < 0.25 * dem.skin
+
+    def _dem(self, dt: float) -> int:
+        """Advance the DEM by dt with the held hydrodynamic force; returns m."""
+        dem, c = self.dem, self.dem.clumps
+        m = 1 if self._free_flight(dt) else max(1, math.ceil(dt / self.dem_dt_max
+                                                               * (1 - 1e-12)))
+        dem.dt = dt / m
+        F, T = self.forces.force, self.forces.torque
+        v0, w0 = c.v.copy(), c.omega.copy()
+        if self.virtual_mass:
+            # (m + m_v) a = F + m g + m_v a^n: hand the DEM, which uses m, the force
+            # whose acceleration on m is the same (contacts act on m alone)
+            mt = self.mass + self.m_v
+            g = dem.gravity
+            a = (F + self.mass[:, None] * g + self.m_v[:, None] * self._accel) / mt[:, None]
+            dem.force_ext[:] = self.mass[:, None] * (a - g)
+            # the rotation likewise, with the mean principal moment (exact for spheres)
+            i, i_v = self.inertia.mean(axis=1), self.I_v.mean(axis=1)
+            dem.torque_ext[:] = (i / (i + i_v))[:, None] * (T + i_v[:, None] * self._alpha)
+        else:
+            dem.force_ext[:] = F
+            dem.torque_ext[:] = T
+        dem.step(m)
+        a = (c.v - v0) / dt
+        self._watch(a)
+        self._accel = a
+        self._alpha = (c.omega - w0) / dt
+        return m
+
+    def _watch(self, a: np.ndarray) -> None:
+        """Stop with a message when a body's acceleration flips sign and grows for
+        OSCILLATION_STEPS steps in a row, beyond |g| (a physical oscillation of a
+        body in a fluid decays)."""
+        c = self.dem.clumps
+        if not np.isfinite(c.v).all():
+            raise CouplingUnstableError(f"body velocity not finite at t = {self.t:.6g} s")
+        prev = self._accel
+        flip = ((a * prev).sum(axis=1) < 0.0) & (
+            np.linalg.norm(a, axis=1) > np.linalg.norm(prev, axis=1)) & (
+            np.linalg.norm(a, axis=1) > np.linalg.norm(self.dem.gravity))
+        self._flips = np.where(flip, self._flips + 1, 0)
+        if self._flips.max() >= OSCILLATION_STEPS:
+            k = int(np.argmax(self._flips))
+            ratio = c.density[k] / self.rho_fluid
+            raise CouplingUnstableError(
+                f"fluid-body coupling unstable at t = {self.t:.6g} s: clump {k} "
+                f"(density ratio {ratio:.3g}) oscillates with growing acceleration "
+                f"{np.linalg.norm(a[k]):.3g} m/s^2 for {OSCILLATION_STEPS} steps; "
+                f"virtual_mass = {self.virtual_mass:g}: raise it (>= 0.5 for light "
+                "bodies) or shorten dt")
+
+    def step(self) -> CoupledStep:
+        """One coupled step (dt from :meth:`next_dt`). Collective."""
+        tic = time.perf_counter()
+        w = self.wall_s
+        dt = self.next_dt()
+        m = self._dem(dt)
+        t1 = time.perf_counter()
+        self.projection.update()
+        self.penalty.update()
+        t2 = time.perf_counter()
+        info = self.flow.step(dt)
+        t3 = time.perf_counter()
+        self.forces.compute()
+        t4 = time.perf_counter()
+        w["dem"] += t1 - tic
+        w["projection"] += t2 - t1
+        w["fluid"] += t3 - t2
+        w["forces"] += t4 - t3
+        self.step_count += 1
+        c = self.dem.clumps
+        vmax = float(np.sqrt((c.v ** 2).sum(axis=1)).max()) if c.n_clumps else 0.0
+        return CoupledStep(self.step_count, self.fluid.t, dt, info.cfl, m, vmax, t4 - tic)

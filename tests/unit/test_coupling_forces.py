@@ -1,0 +1,130 @@
+"""Penalty forcing and hydrodynamic forces (fedem.coupling.forcing, .forces, .resolved).
+
+References: Archimedes (a body held still in still water feels rho_w g V
+upwards, V the exact volume; tolerance the issue's 1 %), rest (a neutrally
+buoyant free sphere stays put: the net force is the projection's volume
+error times rho g, so its drift over the run is bounded by that
+acceleration; tolerance 1e-4 m/s after 0.2 s, ~10x the bound), and the
+rigid velocity field inside the body (the penalty drives the fluid in a
+fully covered cell to v + omega x r exactly, up to the relaxation).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from fedem import dem, fluid
+from fedem.coupling import HydroForces, Penalty, Projection, ResolvedCoupling
+from fedem.fluid.ipcs import IPCS, TimeStepping
+from fedem.mesh import NearPoints, tank
+
+G = 9.81
+RHO = 1000.0
+R = 0.1  # m
+
+
+def domain(gdim, axisymmetric=False, n=8, centre=None):
+    """A 1 m tank; cells of size 2R/n within 2R of the body centre."""
+    size = (0.5 if axisymmetric else 1.0, 1.0) if gdim == 2 else (1.0, 1.0, 1.0)
+    c = centre or ((0.0, 0.5) if axisymmetric else (0.5,) * gdim)
+    h = 2 * R / n
+    return tank(size, 0.15 if gdim == 2 else 0.25, axisymmetric=axisymmetric,
+                refine=[NearPoints(points=(c,), h=h, radius=R + 3 * h, grow=0.2)])
+
+
+def walls(gdim, axisymmetric):
+    tags = ["left", "right", "bottom", "top"] + ([] if gdim == 2 else ["front", "back"])
+    return [fluid.FreeSlip(tag="left") if axisymmetric else fluid.NoSlip(tag="left")] + \
+        [fluid.NoSlip(tag=t) for t in tags[1:]]
+
+
+def body(gdim, axisymmetric, density=RHO, v=None, omega=None):
+    dim = 2 if gdim == 2 and not axisymmetric else 3
+    c = [0.0, 0.0, 0.5] if axisymmetric else ([0.5, 0.5, 0.0] if dim == 2 else [0.5] * 3)
+    return dem.ClumpSet.from_templates(dem.sphere(R, dim=dim), [c], density=density,
+                                       velocity=v, omega=omega)
+
+
+def exact_volume(gdim, axisymmetric):
+    return math.pi * R**2 if gdim == 2 and not axisymmetric else 4 / 3 * math.pi * R**3
+
+
+def gravity(gdim):
+    return (0.0, -G) if gdim == 2 else (0.0, 0.0, -G)
+
+
+@pytest.mark.parametrize("gdim, axisymmetric", [(2, False), (2, True), (3, False)],
+                         ids=["planar", "axisymmetric", "3d"])
+def test_body_held_still_feels_its_buoyancy(gdim, axisymmetric):
+    """Archimedes: F = rho g V_exact within 1 %, for 5 steps of a fluid at rest
+    with the hydrostatic pressure; the penalty keeps the fluid at rest."""
+    dom = domain(gdim, axisymmetric, n=8 if gdim == 2 else 6)
+    clumps = body(gdim, axisymmetric)
+    proj = Projection(dom, clumps)
+    pen = Penalty(proj)
+    f = IPCS(dom, walls(gdim, axisymmetric), rho=RHO, mu=1e-3, gravity=gravity(gdim),
+             penalty=pen, time_stepping=TimeStepping(dt=0.01))
+    f.hydrostatic_pressure()
+    forces = HydroForces(pen, f)
+    for _ in range(5):
+        f.step()
+        F, T = forces.compute()
+    up = RHO * G * exact_volume(gdim, axisymmetric)
+    vertical = 2 if gdim == 3 or axisymmetric else 1
+    print(f"buoyancy {F[0, vertical]:.6g} N vs rho g V {up:.6g} N, "
+          f"rel {F[0, vertical] / up - 1:.2e}; torque/(F R) {np.abs(T).max() / (up * R):.1e}; |u|max {np.abs(f.u.x.array).max():.2e}")
+    assert F[0, vertical] == pytest.approx(up, rel=0.01)
+    others = np.delete(F[0], vertical)
+    assert np.all(np.abs(others) < 1e-6 * up)
+    # the projected body's centre of buoyancy sits off its centre by the projection
+    # error (volume error ~5e-5 at 8 cells per diameter): a torque of that order
+    assert np.all(np.abs(T) < 1e-3 * up * R)
+    assert np.abs(f.u.x.array).max() < 1e-8
+
+
+def test_neutrally_buoyant_sphere_stays_at_rest():
+    """rho_p = rho_f, released at rest in still water (axisymmetric): the sphere
+    does not drift (bound in the module docstring)."""
+    dom = domain(2, True)
+    clumps = body(2, True, density=RHO)
+    proj = Projection(dom, clumps)
+    pen = Penalty(proj)
+    f = IPCS(dom, walls(2, True), rho=RHO, mu=1e-3, gravity=(0.0, -G), penalty=pen,
+             time_stepping=TimeStepping(dt=0.01))
+    f.hydrostatic_pressure()
+    solver = dem.DEM(clumps, dem.Material(E=1e7, nu=0.3, e=0.5, mu=0.3),
+                     gravity=(0.0, 0.0, -G))
+    cp = ResolvedCoupling(solver, proj, pen, f)
+    while cp.t < 0.2 - 1e-12:
+        cp.step()
+    bound = abs(proj.volume() / exact_volume(2, True) - 1.0) * G * cp.t
+    print(f"drift speed {abs(clumps.v[0, 2]):.2e} m/s after {cp.t:.2f} s "
+          f"(volume-error bound {bound:.1e} m/s)")
+    assert abs(clumps.v[0, 2]) < 1e-4
+    assert abs(clumps.x[0, 2] - 0.5) < 1e-5
+
+
+def test_penalty_drives_fluid_to_rigid_motion():
+    """A disc held at v = (0.1, 0) m/s, omega = 2 rad/s in a viscous fluid: after
+    a few steps the fluid in fully covered cells moves rigidly with it, and
+    the penalty force per unit depth opposes the motion."""
+    dom = domain(2, False, n=12)
+    clumps = body(2, False, v=[[0.1, 0.0, 0.0]], omega=[[0.0, 0.0, 2.0]])
+    proj = Projection(dom, clumps)
+    pen = Penalty(proj, kappa=0.1)
+    f = IPCS(dom, walls(2, False), rho=RHO, mu=1.0, penalty=pen,
+             time_stepping=TimeStepping(dt=0.01))
+    forces = HydroForces(pen, f)
+    for _ in range(10):
+        f.step()
+        F, T = forces.compute()
+    x = f.V.tabulate_dof_coordinates()[:, :2]
+    u = f.u.x.array.reshape(-1, 2)
+    r = x - 0.5
+    inside = np.hypot(r[:, 0], r[:, 1]) < 0.6 * R
+    rigid = np.stack([0.1 - 2.0 * r[:, 1], 2.0 * r[:, 0]], axis=1)
+    err = np.abs(u[inside] - rigid[inside]).max()
+    print(f"largest deviation from the rigid motion inside: {err:.2e} m/s; F {F[0]}, T {T[0]}")
+    assert err < 0.02 * 0.1
+    assert F[0, 0] < 0.0 and T[0, 2] < 0.0
