@@ -1,19 +1,36 @@
 """Penalty forcing: the fluid inside a body is driven to the body's rigid velocity.
 
-The momentum equation of the fluid solvers gets
+The momentum equation of the fluid solvers gets the force density
 
-    f_s = rho beta (u_s - u) / (kappa dt)
+    f_s = rho chi (u_s - u) / tau,   tau = kappa / (1/dt + mu / (rho h^2)),
 
-implicit in u (the IPCS predictor, or the monolithic solve), with beta the
-solid fraction of :class:`~fedem.coupling.projection.Projection` and u_s
-the rigid velocity v + omega x (x - x_c) of the clump that occupies the
-cell. u_s is represented exactly inside each cell: the clump's v, omega
-and centre are DG0 coefficients and x the spatial coordinate, so a
-rotating body is forced with its linear velocity field, not a cell
-average. kappa = 1 relaxes the predictor halfway to u_s in a step of a
-fully covered cell (rho a0 u/dt + rho (u - u_s)/dt); smaller kappa forces
-harder. Whatever kappa, the force on the body is the reaction of what was
-applied (:mod:`fedem.coupling.forces`), so momentum is exchanged
+implicit in u (the IPCS predictor, or the monolithic solve), u_s the rigid
+velocity v + omega x (x - x_c) of the clump that occupies the cell, h the
+cell diameter. u_s is exact inside each cell: the clump's v, omega and
+centre are DG0 coefficients and x the spatial coordinate, so a rotating
+body is forced with its linear velocity field, not a cell average.
+
+The issue's form is chi = beta and tau = kappa dt. Two measured departures
+(demos/falling_sphere.py, 8 cells per diameter, virtual mass 1):
+
+- chi ("weight"): "linear" chi = beta, or "blend" (default) chi =
+  beta / (1 - beta + 1e-3). With beta a cut cell is held as weakly as it is
+  covered, and so is every cell near the surface: the body leaks. With
+  "blend" a covered cell is held ~1000 times harder and a cut cell about
+  as much as its covered share (one step of a0 u + chi (u - u_s) = ... with
+  kappa ~ 1/a0 gives u = beta u_s + (1 - beta) u~, the volume-fraction blend
+  of Kajishima et al. 2001). Terminal velocity error, Re ~ 100 / Re ~ 0.5:
+  linear -5.7 % / +44 %, blend -4.2 % / +11 % (12 cells: -1.3 % / +9 %).
+  A linear weight with a small kappa (0.01) holds the cut cells rigid, the
+  body grows by half a cell: -11 % at Re ~ 100.
+- tau: with kappa dt alone viscous diffusion over a step carries the body's
+  momentum sqrt(nu kappa dt) into the fluid (0.2 d in the Re ~ 0.5 case, an
+  error that fell with dt, not with h: +16 % at CFL 0.5, +10 % at 0.1); the
+  viscous time h^2/nu caps tau so the forcing wins within a cell whatever dt.
+  At Re ~ 100 h^2/nu >> dt and nothing changes.
+
+kappa = 1 by default; whatever kappa, the force on the body is the reaction
+of what was applied (:mod:`fedem.coupling.forces`), so momentum is exchanged
 consistently.
 
 Frames as in the projection: 3-D and 2-D planar meshes share the DEM's
@@ -41,16 +58,17 @@ class Penalty:
 
     projection: the :class:`~fedem.coupling.projection.Projection` of the
     clumps (its beta and clump_id are read at :meth:`update`); kappa: the
-    relaxation factor (dimensionless, > 0; default 1).
+    relaxation factor (dimensionless, > 0; default 1); weight: "blend"
+    (default) or "linear", the chi of the module docstring.
 
     Pass it to ``IPCS(..., penalty=)`` or ``CoupledNS(..., penalty=)``; call
     :meth:`update` after every ``projection.update()`` and before the fluid
     step. Attributes: ``beta`` (DG0 solid fraction), ``u_s`` (UFL rigid
-    velocity, m/s), ``velocity``, ``centre`` (DG0 vector, m/s and m) and
+    velocity, m/s), ``chi`` (UFL weight), ``velocity``, ``centre`` (DG0 vector, m/s and m) and
     ``omega`` (DG0, rad/s; scalar in 2-D, absent in axisymmetric mode).
     """
 
-    def __init__(self, projection, *, kappa: float = 1.0, weight: str = "linear"):
+    def __init__(self, projection, *, kappa: float = 1.0, weight: str = "blend"):
         if not kappa > 0.0:
             raise ValueError(f"penalty: kappa must be > 0, got {kappa!r}")
         if weight not in WEIGHTS:

@@ -65,14 +65,15 @@ class ResolvedCoupling:
     fedem.coupling.Penalty given to the fluid; flow: the fluid solver (IPCS,
     CoupledNS) or a fedem.vof.TwoPhase built with that penalty.
     body_cfl: largest body travel per step in units of the smallest cell;
-    virtual_mass: C_V of the light-body stabilisation (0 = off);
-    rho_fluid: the fluid density of the virtual mass (kg/m^3).
+    virtual_mass: C_V of the light-body stabilisation (default 1, 0 = off;
+    benchmarks.coupling_stability maps where it is needed);
+    rho_fluid: the fluid density of the virtual mass (kg/m^3; water's).
     ``wall_s`` accumulates the wall time of each stage (dem, projection,
     fluid, forces) so the projection's share of a step can be reported.
     """
 
     def __init__(self, dem, projection, penalty, flow, *, body_cfl: float = 0.5,
-                 virtual_mass: float = 0.0, rho_fluid: float = 1000.0):
+                 virtual_mass: float = 1.0, rho_fluid: float = 1000.0):
         self.dem, self.projection, self.penalty, self.flow = dem, projection, penalty, flow
         self.fluid = getattr(flow, "fluid", flow)
         if not body_cfl > 0.0:
@@ -98,6 +99,28 @@ class ResolvedCoupling:
     @property
     def t(self) -> float:
         return self.fluid.t
+
+    def state(self) -> dict:
+        """The coupling's own state between steps (arrays, copied): the held force
+        and torque, the enclosed-momentum history, the last accelerations (virtual
+        mass) and the oscillation watch. With the DEM, fluid and projection
+        restored, :meth:`set_state` continues a run bit for bit."""
+        f = self.forces
+        (p1, l1), (p2, l2) = f._history
+        return {k: np.array(v, copy=True) for k, v in {
+            "force": f.force, "torque": f.torque, "momentum": p1, "momentum_prev": p2,
+            "angular": l1, "angular_prev": l2, "accel": self._accel, "alpha": self._alpha,
+            "flips": self._flips, "step_count": self.step_count}.items()}
+
+    def set_state(self, state: dict) -> None:
+        """Restore what :meth:`state` returned."""
+        f = self.forces
+        f.force, f.torque = state["force"].copy(), state["torque"].copy()
+        f._history = [(state["momentum"].copy(), state["angular"].copy()),
+                      (state["momentum_prev"].copy(), state["angular_prev"].copy())]
+        self._accel, self._alpha = state["accel"].copy(), state["alpha"].copy()
+        self._flips = state["flips"].copy()
+        self.step_count = int(state["step_count"])
 
     def next_dt(self) -> float:
         """The flow's dt, limited so that no body travels more than body_cfl h_min
