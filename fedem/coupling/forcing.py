@@ -20,7 +20,7 @@ The issue's form is chi = beta and tau = kappa dt. Two measured departures
   as much as its covered share (one step of a0 u + chi (u - u_s) = ... with
   kappa ~ 1/a0 gives u = beta u_s + (1 - beta) u~, the volume-fraction blend
   of Kajishima et al. 2001). Terminal velocity error, Re ~ 100 / Re ~ 0.5:
-  linear -5.7 % / +44 %, blend -4.2 % / +11 % (12 cells: -1.3 % / +9 %).
+  linear -5.7 % / +44 %, blend -4.2 % / +11 % (12 cells: -1.3 % / +7.6 %).
   A linear weight with a small kappa (0.01) holds the cut cells rigid, the
   body grows by half a cell: -11 % at Re ~ 100.
 - tau: with kappa dt alone viscous diffusion over a step carries the body's

@@ -1,0 +1,68 @@
+"""Falling-sphere benchmark: resolved terminal velocity against the drag curve.
+
+The case of demos/falling_sphere.py (the seed's table 3.1, axisymmetric):
+JSON ``error`` = |v_sim / v_ref - 1|, v_ref the Clift-Grace-Weber terminal
+velocity times Di Felice's (1996) wall factor. Levels are cells per
+diameter: quick 8 (target 5 %), c12 12, full 16 (target 2 %), c24 24;
+``fedem bench falling_sphere --sweep`` runs them all and charts error
+against wall time. ``--case stokes`` runs the Re ~ 0.5 check instead.
+
+``python -m benchmarks.falling_sphere [--level L] [--case seed|stokes] [--np N]``
+appends to benchmarks/results/falling_sphere.csv.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from mpi4py import MPI
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "demos"))
+
+import falling_sphere as case  # noqa: E402
+
+from benchmarks._common import report  # noqa: E402
+
+LEVELS = case.LEVELS
+
+
+def parse(argv=None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.falling_sphere")
+    ap.add_argument("--level", choices=list(LEVELS), default="quick")
+    ap.add_argument("--case", choices=list(case.CASES), default="seed")
+    ap.add_argument("--np", type=int, default=1, help="MPI ranks (re-launches under mpirun)")
+    a = ap.parse_args(argv)
+    if a.np > 1 and MPI.COMM_WORLD.size == 1:
+        cmd = ["mpirun", "--allow-run-as-root", "-n", str(a.np), sys.executable, "-m",
+               "benchmarks.falling_sphere", "--level", a.level, "--case", a.case]
+        if a.np > (os.cpu_count() or 1):
+            cmd.insert(3, "--oversubscribe")
+        env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_"))}
+        sys.exit(subprocess.call(cmd, env=env))
+    return a
+
+
+def main(argv=None) -> dict:
+    a = parse(argv)
+    lv = LEVELS[a.level]
+    r = case.run(a.case, lv["cells"], log_every=0)
+    name = "falling_sphere" if a.case == "seed" else f"falling_sphere_{a.case}"
+    return report(name, {
+        "case": f"falling_sphere_{a.case}", "level": a.level,
+        "resolution": f"{lv['cells']} cells/d", "cells": r["cells"], "dofs": r["dofs"],
+        "steps": r["steps"], "wall_s": round(r["wall_s"], 2), "setup_s": round(r["setup_s"], 2),
+        "error": r["error"], "v_sim": r["v_sim"], "v_ref": r["v_ref"],
+        "v_unbounded": r["v_unbounded"], "wall_factor": r["wall_factor"], "Re": r["re_sim"],
+        "t_end": r["t_end"], "projection_share": r["projection_share"],
+        "stage_s": {k: round(v, 3) for k, v in r["stage_s"].items()},
+        "reference": "Clift, Grace & Weber (1978) drag curve x Di Felice (1996) wall factor",
+        "ok": bool(r["error"] <= lv["tol"]),
+    })
+
+
+if __name__ == "__main__":
+    main()

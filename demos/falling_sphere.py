@@ -1,0 +1,175 @@
+"""A sphere settling in water, resolved: terminal velocity against the drag curve.
+
+Case "seed" (the seed's table 3.1): a sphere of d = 1.67 mm and rho_p = 1200
+kg/m^3 is released from rest with its centre 3.5 cm above the bottom of a
+closed cylinder of water (rho = 1000 kg/m^3, nu = 1e-6 m^2/s), 2-D
+axisymmetric (r, z), container radius 12.5 d (d/D = 0.04), top 6 d above the
+release point. It reaches Re ~ 100. Case "stokes": the same sphere in a
+fluid of mu = 0.0319 Pa s, Re ~ 0.5.
+
+Reference: the terminal velocity of the standard drag curve (Clift, Grace &
+Weber 1978; demos/reference/sphere_drag_correlations.csv; Schiller-Naumann
+differs by 0.5 % here), v = sqrt(4 g d (rho_p/rho_f - 1) / (3 C_D(Re))),
+times the wall factor of Di Felice (1996, Int. J. Multiphase Flow 22:527)
+for a sphere on the axis of a cylinder, ((1 - l)/(1 - 0.33 l))^a with l =
+d/D and a = (3.3 + 0.085 Re)/(1 + 0.1 Re) (0.971 at Re 108; at Re 0.5 it
+equals Haberman & Sayre's 1958 creeping-flow factor, 0.916, to 0.1 %).
+Error = |v_sim / v_ref - 1|, v_sim the mean settling speed over the last
+10 % of the simulated time. The run ends when the sphere comes within 3 d of
+the bottom (seed) or at t_end (stokes: ~ 25 relaxation times).
+
+Model: fedem.fluid.IPCS (P2/P1, BDF2) with the implicit penalty of
+fedem.coupling.forcing (kappa = 1), the projection of fedem.coupling, and
+the DEM sphere moved by the hydrodynamic force of fedem.coupling.forces
+(penalty reaction + enclosed-fluid inertia + buoyancy), one coupled step
+at a time (fedem.coupling.resolved). The mesh is graded: h = d / N within
+1.5 d of the axis, 6 h outside.
+Run: python demos/falling_sphere.py --level quick|full [--case seed|stokes] [--cells N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+from mpi4py import MPI
+from scipy.optimize import brentq
+
+from fedem import dem, fluid, mesh
+from fedem.coupling import Penalty, Projection, ResolvedCoupling
+from fedem.fluid.ipcs import IPCS, TimeStepping
+
+G = 9.81
+D = 1.67e-3  # m
+CASES = {
+    "seed": {"rho_p": 1200.0, "rho_f": 1000.0, "mu": 1e-3, "z0": 0.035, "t_end": 1.0,
+             "height": 0.035 + 6 * D, "cfl": 0.5},
+    "stokes": {"rho_p": 1200.0, "rho_f": 1000.0, "mu": 0.0319, "z0": 0.035, "t_end": 0.6,
+               "height": 0.035 + 6 * D, "cfl": 0.5},
+}
+LEVELS = {  # cells per diameter near the axis; tol: the issue's 5 % quick, 2 % full
+    "quick": {"cells": 8, "tol": 0.05},
+    "c12": {"cells": 12, "tol": 0.05},
+    "full": {"cells": 16, "tol": 0.02},
+    "c24": {"cells": 24, "tol": 0.02},
+}
+KAPPA, WEIGHT, VIRTUAL_MASS = 1.0, "blend", 1.0
+R_TANK = 12.5 * D  # container radius, m
+WALL_DISTANCE = 3.0  # the run ends this many d above the bottom
+
+
+def drag_cgw(re: float) -> float:
+    """Clift, Grace & Weber (1978) standard drag curve C_D(Re), 0.01 < Re <= 1500."""
+    w = math.log10(re)
+    if re <= 20.0:
+        return 24.0 / re * (1.0 + 0.1315 * re ** (0.82 - 0.05 * w))
+    if re <= 260.0:
+        return 24.0 / re * (1.0 + 0.1935 * re ** 0.6305)
+    return 10.0 ** (1.6435 - 1.1242 * w + 0.1558 * w * w)
+
+
+def wall_factor(re: float, ratio: float) -> float:
+    """Di Felice (1996): settling speed in a cylinder / unbounded, ratio = d/D."""
+    a = (3.3 + 0.085 * re) / (1.0 + 0.1 * re)
+    return ((1.0 - ratio) / (1.0 - 0.33 * ratio)) ** a
+
+
+def reference(case: str = "seed", **override) -> dict:
+    """Terminal speed (m/s) of the drag curve, unbounded and with the wall factor
+    (sinking or rising); `override` replaces entries of CASES[case]."""
+    c = {**CASES[case], **override}
+    nu = c["mu"] / c["rho_f"]
+
+    def residual(v):
+        return v - math.sqrt(4.0 * G * D * abs(c["rho_p"] / c["rho_f"] - 1.0)
+                             / (3.0 * drag_cgw(v * D / nu)))
+
+    v_inf = brentq(residual, 1e-9, 10.0)
+    re = v_inf * D / nu
+    k = wall_factor(re, D / (2.0 * R_TANK))
+    return {"v_unbounded": v_inf, "Re": re, "wall_factor": k, "v_ref": v_inf * k}
+
+
+def build(case: str, cells: float, comm=MPI.COMM_WORLD, kappa: float = KAPPA,
+          virtual_mass: float = VIRTUAL_MASS, **override):
+    """Mesh, DEM sphere, projection, penalty, IPCS and the coupled stepper;
+    `override` replaces entries of CASES[case] (rho_p, z0, ...)."""
+    c = {**CASES[case], **override}
+    h = D / cells
+    height = c["height"]
+    domain = mesh.tank((R_TANK, height), h=6.0 * h, axisymmetric=True, comm=comm,
+                       refine=[mesh.InBox(lo=(0.0, 0.0), hi=(1.5 * D, height), h=h,
+                                          grow=4.0 * D)])
+    conditions = [fluid.FreeSlip(tag="left"), fluid.NoSlip(tag="right"),
+                  fluid.NoSlip(tag="bottom"), fluid.NoSlip(tag="top")]
+    clumps = dem.ClumpSet.from_templates(dem.sphere(0.5 * D), [[0.0, 0.0, c["z0"]]],
+                                         density=c["rho_p"])
+    solver = dem.DEM(clumps, dem.Material(E=1e7, nu=0.3, e=0.5, mu=0.3),
+                     gravity=(0.0, 0.0, -G))
+    projection = Projection(domain, clumps)
+    penalty = Penalty(projection, kappa=kappa, weight=WEIGHT)
+    flow = IPCS(domain, conditions, rho=c["rho_f"], mu=c["mu"], gravity=(0.0, -G),
+                penalty=penalty, time_stepping=TimeStepping(cfl=c["cfl"], dt_max=0.02))
+    flow.hydrostatic_pressure()
+    return domain, ResolvedCoupling(solver, projection, penalty, flow,
+                                    virtual_mass=virtual_mass, rho_fluid=c["rho_f"])
+
+
+def run(case: str = "seed", cells: float = 8, *, log_every: int = 50, comm=MPI.COMM_WORLD,
+        kappa: float = KAPPA, virtual_mass: float = VIRTUAL_MASS):
+    """Release the sphere and track it; returns a dict of the results (SI)."""
+    c = CASES[case]
+    tic = time.perf_counter()
+    domain, cp = build(case, cells, comm, kappa, virtual_mass)
+    setup_s = time.perf_counter() - tic
+    clumps = cp.dem.clumps
+    track = [(0.0, c["z0"], 0.0)]
+    tic = time.perf_counter()
+    while cp.t < c["t_end"] - 1e-12 and clumps.x[0, 2] > WALL_DISTANCE * D:
+        s = cp.step()
+        track.append((s.t, clumps.x[0, 2], clumps.v[0, 2]))
+        if log_every and s.step % log_every == 0 and comm.rank == 0:
+            print(f"  step {s.step:5d}  t {s.t:.4f} s  dt {s.dt:.2e} s  CFL {s.cfl:.2f}  "
+                  f"z {clumps.x[0, 2] * 1e3:.2f} mm  v {clumps.v[0, 2]:.5f} m/s", flush=True)
+    wall_s = time.perf_counter() - tic
+    track = np.array(track)
+    t, v = track[:, 0], -track[:, 2]
+    tail = t >= 0.9 * t[-1]
+    v_sim = float(np.mean(v[tail]))
+    ref = reference(case)
+    fl = cp.fluid
+    cells_global = domain.mesh.topology.index_map(2).size_global
+    dofs = (fl.V.dofmap.index_map.size_global * fl.V.dofmap.index_map_bs
+            + fl.Q.dofmap.index_map.size_global)
+    return {"case": case, "cells_per_d": cells, "cells": cells_global, "dofs": dofs,
+            "steps": cp.step_count, "wall_s": wall_s, "setup_s": setup_s,
+            "v_sim": v_sim, **ref, "error": abs(v_sim / ref["v_ref"] - 1.0),
+            "re_sim": v_sim * D * c["rho_f"] / c["mu"], "t_end": float(t[-1]),
+            "projection_share": cp.wall_s["projection"] / max(sum(cp.wall_s.values()), 1e-300),
+            "stage_s": dict(cp.wall_s), "track": track}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--level", choices=list(LEVELS), default="quick")
+    ap.add_argument("--case", choices=list(CASES), default="seed")
+    ap.add_argument("--cells", type=float, default=None, help="cells per diameter")
+    ap.add_argument("--kappa", type=float, default=KAPPA, help="penalty relaxation factor")
+    ap.add_argument("--virtual-mass", type=float, default=VIRTUAL_MASS,
+                    help="C_V of the light-body stabilisation")
+    a = ap.parse_args(argv)
+    cells = a.cells or LEVELS[a.level]["cells"]
+    r = run(a.case, cells, kappa=a.kappa, virtual_mass=a.virtual_mass)
+    if MPI.COMM_WORLD.rank == 0:
+        print(f"falling sphere ({a.case}), {cells:g} cells per diameter, {r['cells']} cells, "
+              f"{r['steps']} steps, {r['wall_s']:.1f} s")
+        print(f"terminal velocity {r['v_sim']:.5f} m/s (Re {r['re_sim']:.1f}); drag curve "
+              f"{r['v_unbounded']:.5f} m/s x wall factor {r['wall_factor']:.4f} = "
+              f"{r['v_ref']:.5f} m/s")
+        print(f"error {r['error']:.4f} (relative terminal velocity)")
+
+
+if __name__ == "__main__":
+    main()
