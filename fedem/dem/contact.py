@@ -152,34 +152,31 @@ def hertz_mindlin_s(delta, vn, vt0, vt1, vt2, n0, n1, n2, s0, s1, s2, R_star, m_
     gt = -2.0 * SQRT_5_6 * beta * math.sqrt(kt * m_star)
     fn = kn * delta - gn * vn
     # turn the spring into the current tangent plane, keeping its length
-    old = math.sqrt(s0 ** 2 + s1 ** 2 + s2 ** 2)
-    if old > 0.0:
+    old2 = s0 * s0 + s1 * s1 + s2 * s2
+    if old2 > 0.0:
         sn = s0 * n0 + s1 * n1 + s2 * n2
         s0 -= sn * n0
         s1 -= sn * n1
         s2 -= sn * n2
-        new = math.sqrt(s0 ** 2 + s1 ** 2 + s2 ** 2)
-        if new > 0.0:
-            s0 *= old / new
-            s1 *= old / new
-            s2 *= old / new
+        new2 = s0 * s0 + s1 * s1 + s2 * s2
+        if new2 > 0.0:
+            scale = math.sqrt(old2 / new2)  # one root instead of two
+            s0 *= scale
+            s1 *= scale
+            s2 *= scale
     s0 += vt0 * dt
     s1 += vt1 * dt
     s2 += vt2 * dt
-    smag = math.sqrt(s0 ** 2 + s1 ** 2 + s2 ** 2)
-    f_spring = kt * smag
+    ss = s0 * s0 + s1 * s1 + s2 * s2
     f_limit = mu * abs(fn)
-    if f_spring > f_limit:
-        if smag > 0.0:
-            r = f_limit / f_spring
-            ft0 = -kt * s0 * r
-            ft1 = -kt * s1 * r
-            ft2 = -kt * s2 * r
-            s0 = -ft0 / kt
-            s1 = -ft1 / kt
-            s2 = -ft2 / kt
-        else:
-            ft0 = ft1 = ft2 = 0.0
+    if kt * kt * ss > f_limit * f_limit:  # |k_t xi| > mu |F_n|, squared: no root if sticking
+        r = f_limit / (kt * math.sqrt(ss))
+        s0 *= r  # xi = -F_t / k_t
+        s1 *= r
+        s2 *= r
+        ft0 = -kt * s0
+        ft1 = -kt * s1
+        ft2 = -kt * s2
     else:
         ft0 = -kt * s0 - gt * vt0
         ft1 = -kt * s1 - gt * vt1
@@ -209,11 +206,14 @@ def hertz_mindlin(delta, vn, vt, n, shear, R_star, m_star, E_star, G_star, beta,
 
 
 @njit
-def contact_force(c, p0, p1, p2, n0, n1, n2, delta, w0, w1, w2, s0, s1, s2, R_star, m_star,
-                  E_star, G_star, beta, mu, dt, x, v, omega, mu_r, o0, o1, o2):
-    """Force and torque of one contact on clump c, all scalars.
+def contact_force(p0, p1, p2, n0, n1, n2, delta, w0, w1, w2, s0, s1, s2, R_star, m_star,
+                  E_star, G_star, beta, mu, dt, x0, x1, x2, v0, v1, v2, c0, c1, c2, mu_r, o0, o1,
+                  o2):
+    """Force and torque of one contact on a clump c, all scalars (no arrays:
+    a call that passes arrays costs more than this arithmetic).
 
-    The contact point p m is the middle of the overlap, n the unit normal
+    x m, v m/s and c rad/s are the centre, velocity and angular velocity of
+    clump c. The contact point p m is the middle of the overlap, n the unit normal
     towards c; the velocity of c's material there, v_c + omega_c x (p - x_c),
     is taken relative to (w0, w1, w2) m/s, the other body's material velocity
     at p; (s0, s1, s2) m is the tangential spring. mu_r is the rolling
@@ -222,12 +222,12 @@ def contact_force(c, p0, p1, p2, n0, n1, n2, delta, w0, w1, w2, s0, s1, s2, R_st
     N m, the updated spring (3) m, the elastic energy J, the rolling torque
     T_r (3) N m on c, the other body feeling -T_r).
     """
-    r0 = p0 - x[c, 0]
-    r1 = p1 - x[c, 1]
-    r2 = p2 - x[c, 2]
-    u0 = v[c, 0] + omega[c, 1] * r2 - omega[c, 2] * r1 - w0
-    u1 = v[c, 1] + omega[c, 2] * r0 - omega[c, 0] * r2 - w1
-    u2 = v[c, 2] + omega[c, 0] * r1 - omega[c, 1] * r0 - w2
+    r0 = p0 - x0
+    r1 = p1 - x1
+    r2 = p2 - x2
+    u0 = v0 + c1 * r2 - c2 * r1 - w0
+    u1 = v1 + c2 * r0 - c0 * r2 - w1
+    u2 = v2 + c0 * r1 - c1 * r0 - w2
     vn = u0 * n0 + u1 * n1 + u2 * n2
     fn, ft0, ft1, ft2, s0, s1, s2, en = hertz_mindlin_s(
         delta, vn, u0 - vn * n0, u1 - vn * n1, u2 - vn * n2, n0, n1, n2, s0, s1, s2,
@@ -237,9 +237,9 @@ def contact_force(c, p0, p1, p2, n0, n1, n2, delta, w0, w1, w2, s0, s1, s2, R_st
     f2 = fn * n2 + ft2
     tr0 = tr1 = tr2 = 0.0
     if mu_r > 0.0:
-        a0 = omega[c, 0] - o0
-        a1 = omega[c, 1] - o1
-        a2 = omega[c, 2] - o2
+        a0 = c0 - o0
+        a1 = c1 - o1
+        a2 = c2 - o2
         an = a0 * n0 + a1 * n1 + a2 * n2
         a0 -= an * n0
         a1 -= an * n1
@@ -289,9 +289,10 @@ def pair_contact(k, pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v
     if touching[k] == 0:
         state = 2
         touching[k] = 1
-    n0 = d0 / dist
-    n1 = d1 / dist
-    n2 = d2 / dist
+    inv = 1.0 / dist
+    n0 = d0 * inv
+    n1 = d1 * inv
+    n2 = d2 * inv
     a = s_rad[j] - 0.5 * delta
     ci = s_clump[i]
     cj = s_clump[j]
@@ -309,9 +310,11 @@ def pair_contact(k, pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v
     R_star = s_rad[i] * s_rad[j] / (s_rad[i] + s_rad[j])
     m_star = mass[ci] * mass[cj] / (mass[ci] + mass[cj])
     f0, f1, f2, t0, t1, t2, s0, s1, s2, en, tr0, tr1, tr2 = contact_force(
-        ci, p0, p1, p2, n0, n1, n2, delta, w0, w1, w2, shear[k, 0], shear[k, 1],
+        p0, p1, p2, n0, n1, n2, delta, w0, w1, w2, shear[k, 0], shear[k, 1],
         shear[k, 2], R_star, m_star, E_star[mi, mj], G_star[mi, mj], beta[mi, mj],
-        mu[mi, mj], dt, x, v, omega, mu_r[mi, mj], omega[cj, 0], omega[cj, 1], omega[cj, 2])
+        mu[mi, mj], dt, x[ci, 0], x[ci, 1], x[ci, 2], v[ci, 0], v[ci, 1], v[ci, 2],
+        omega[ci, 0], omega[ci, 1], omega[ci, 2], mu_r[mi, mj], omega[cj, 0], omega[cj, 1],
+        omega[cj, 2])
     shear[k, 0] = s0
     shear[k, 1] = s1
     shear[k, 2] = s2

@@ -31,13 +31,13 @@ from __future__ import annotations
 
 import math
 
-from ._jit import njit, pnjit, prange
+from ._jit import inline, njit, pnjit, prange
 from .contact import pair_forces, pair_forces_serial
-from .quaternion import quat_mul_s, quat_normalize_s, quat_rows
+from .quaternion import cos_sin, quat_mul_s, quat_normalize_s, quat_rows
 from .walls import place_walls, wall_forces
 
 
-@njit
+@inline
 def kick_one(c, v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity, h, planar):
     """Half-kick of clump c: v += h (F + F_ext + m g)/m, omega += h R I^-1 R^T (T + T_ext).
 
@@ -83,10 +83,9 @@ def _rotate_body_axis(q0, q1, q2, q3, L0, L1, L2, I_k, k, h):
     Returns the new (q0, q1, q2, q3, L0, L1, L2)."""
     Lk = L0 if k == 0 else (L1 if k == 1 else L2)
     phi = h * Lk / I_k
-    c = math.cos(phi)
-    s = math.sin(phi)
-    ch = math.cos(0.5 * phi)
-    sh = math.sin(0.5 * phi)
+    ch, sh = cos_sin(0.5 * phi)
+    c = 1.0 - 2.0 * sh * sh  # cos, sin of phi from those of phi/2
+    s = 2.0 * sh * ch
     if k == 0:
         L1, L2 = c * L1 + s * L2, -s * L1 + c * L2
         r = quat_mul_s(q0, q1, q2, q3, ch, sh, 0.0, 0.0)
@@ -99,7 +98,7 @@ def _rotate_body_axis(q0, q1, q2, q3, L0, L1, L2, I_k, k, h):
     return r[0], r[1], r[2], r[3], L0, L1, L2
 
 
-@njit
+@inline
 def drift_one(c, x, q, v, omega, inertia, dt):
     """Drift of clump c: x += dt v; orientation and omega by the free rotor over dt.
 
@@ -121,8 +120,9 @@ def drift_one(c, x, q, v, omega, inertia, dt):
     if I0 == I1 and I1 == I2:  # isotropic: exact rotation about omega
         wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
         if wn > 0.0:
-            s = math.sin(0.5 * wn * dt) / wn
-            r = quat_mul_s(math.cos(0.5 * wn * dt), s * w0, s * w1, s * w2, q0, q1, q2, q3)
+            ch, sh = cos_sin(0.5 * wn * dt)
+            s = sh / wn
+            r = quat_mul_s(ch, s * w0, s * w1, s * w2, q0, q1, q2, q3)
             q[c, 0], q[c, 1], q[c, 2], q[c, 3] = quat_normalize_s(r[0], r[1], r[2], r[3])
         return
     R00, R01, R02, R10, R11, R12, R20, R21, R22 = quat_rows(q0, q1, q2, q3)
@@ -152,7 +152,7 @@ def drift(x, q, v, omega, inertia, dt):
         drift_one(c, x, q, v, omega, inertia, dt)
 
 
-@njit
+@inline
 def place_one(c, x, q, first, s_off, s_pos, s_pos0):
     """World centres s_pos = x_c + R(q_c) offset of the spheres of clump c;
     returns their largest squared displacement (m^2) since s_pos0."""
@@ -198,14 +198,14 @@ def place_spheres(x, q, first, s_off, s_pos, s_pos0, disp2):
 
 
 @pnjit
-def kick_drift_place(v, omega, x, q, mass, inertia, force, torque, f_ext, t_ext, gravity, dt,
-                     planar, first, s_off, s_pos, s_pos0, disp2):
-    """The first half of a step, clump by clump: half-kick, drift, sphere
-    centres. Returns the largest squared sphere displacement since the last
-    rebuild, m^2 (disp2 (nc,) scratch)."""
+def kick_drift_place(v, omega, x, q, mass, inertia, force, torque, f_ext, t_ext, gravity, h,
+                     dt, planar, first, s_off, s_pos, s_pos0, disp2):
+    """Clump by clump: kick over h s (dt/2 opening a step; dt when it also
+    closes the previous one, whose forces are the same), drift over dt s,
+    sphere centres. Returns the largest squared sphere displacement since
+    the last rebuild, m^2 (disp2 (nc,) scratch)."""
     for c in prange(x.shape[0]):
-        kick_one(c, v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity, 0.5 * dt,
-                 planar)
+        kick_one(c, v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity, h, planar)
         drift_one(c, x, q, v, omega, inertia, dt)
         disp2[c] = place_one(c, x, q, first, s_off, s_pos, s_pos0)
     d2 = 0.0
@@ -339,7 +339,10 @@ def advance(n_steps, resume, dt, gravity, planar, half_skin,
             f_grp, g_kin, m_d, m_q, m_kin, centre0, vert_ref, v_grp, m_faces, vert0):
     """Up to n_steps velocity-Verlet steps of dt (s) with the current lists.
 
-    Stops in the middle of a step when a sphere or a moving wall vertex has
+    The closing half-kick of a step is merged into the opening one of the
+    next (v += dt a instead of twice dt/2 a: the same to round-off); the
+    velocities are synchronised again when the call returns at the end of a
+    step. Stops in the middle of a step when a sphere or a moving wall vertex has
     moved more than half_skin (m) since the last rebuild (the caller
     rebuilds and calls again with resume=True, which finishes that step
     first), or when the wall slots overflow. Returns the number of
@@ -355,8 +358,11 @@ def advance(n_steps, resume, dt, gravity, planar, half_skin,
     moving = centre0.shape[0] > 0
     for k in range(n_steps):
         if not (resume and k == 0):
+            # the closing half-kick of step k-1 and the opening one of step k
+            # take the same forces: one pass over the clumps does both
+            h = 0.5 * dt if k == 0 else dt
             d2 = kick_drift_place(v, omega, x, q, mass, inertia, force, torque, f_ext, t_ext,
-                                  gravity, dt, planar, first, s_off, s_pos, s_pos0, disp2)
+                                  gravity, h, dt, planar, first, s_off, s_pos, s_pos0, disp2)
             if moving:
                 g_kin[:, :] = m_kin[k]
                 d2 = max(d2, place_walls(m_d[k], m_q[k], centre0, vert_ref, v_grp, vert, faces,
@@ -368,7 +374,8 @@ def advance(n_steps, resume, dt, gravity, planar, half_skin,
                        plane, f_mat, f_grp, g_kin, wc_start, wc_face, w_count, w_key, w_n,
                        w_shear, w_f, w_t, w_en, E_star, G_star, beta, mu, mu_r, dt, force,
                        torque, stats, serial)
-        kick(v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity, 0.5 * dt, planar)
-        if stats[4] != 0:
+        if stats[4] != 0 or k == n_steps - 1:
+            kick(v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity, 0.5 * dt,
+                 planar)
             return k + 1
     return n_steps

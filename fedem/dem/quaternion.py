@@ -62,6 +62,25 @@ def quat_rows(w, x, y, z):
             2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
 
 
+#: below this |a| the series of cos_sin are exact to round-off (next term ~ a^10/10!)
+_SERIES_MAX = 1e-2
+
+
+@njit
+def cos_sin(a):
+    """(cos a, sin a) for an angle a (rad). The turns of one DEM step are
+    tiny (|a| ~ omega dt << 1): there the Taylor series to a^8 are exact to
+    round-off (the first neglected term is below 1e-26) and cost a few
+    multiplications instead of two libm calls."""
+    if abs(a) >= _SERIES_MAX:
+        return math.cos(a), math.sin(a)
+    a2 = a * a
+    c = 1.0 - a2 * (1.0 / 2.0 - a2 * (1.0 / 24.0 - a2 * (1.0 / 720.0 - a2 * (1.0 / 40320.0))))
+    s = a * (1.0 - a2 * (1.0 / 6.0 - a2 * (1.0 / 120.0 - a2 * (1.0 / 5040.0
+                                                            - a2 * (1.0 / 362880.0)))))
+    return c, s
+
+
 @njit
 def quat_normalize_s(q0, q1, q2, q3):
     """q / |q| of a quaternion as scalars -> 4 floats."""

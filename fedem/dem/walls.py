@@ -467,10 +467,11 @@ def wall_forces(s_pos, s_rad, s_clump, x, v, omega, mass, c_mat, vert, faces, pl
                     u1 = g_kin[g, 1] + o2 * rg0 - o0 * rg2
                     u2 = g_kin[g, 2] + o0 * rg1 - o1 * rg0
                 f0, f1, f2, t0, t1, t2, s0, s1, s2, en, _, _, _ = contact_force(
-                    c, cp0, cp1, cp2, n0, n1, n2, delta[k], u0, u1, u2,
+                    cp0, cp1, cp2, n0, n1, n2, delta[k], u0, u1, u2,
                     new_shear[k, 0], new_shear[k, 1], new_shear[k, 2], r, mass[c],
-                    E_star[mi, mw], G_star[mi, mw], beta[mi, mw], mu[mi, mw], dt, x, v, omega,
-                    mu_r[mi, mw], o0, o1, o2)
+                    E_star[mi, mw], G_star[mi, mw], beta[mi, mw], mu[mi, mw], dt, x[c, 0],
+                    x[c, 1], x[c, 2], v[c, 0], v[c, 1], v[c, 2], omega[c, 0], omega[c, 1],
+                    omega[c, 2], mu_r[mi, mw], o0, o1, o2)
                 new_shear[k, 0] = s0
                 new_shear[k, 1] = s1
                 new_shear[k, 2] = s2
