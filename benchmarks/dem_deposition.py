@@ -41,19 +41,13 @@ codes can be compared on the same pour.
 from __future__ import annotations
 
 import math
-import os
-import re
-import resource
-import shutil
-import subprocess
-import tempfile
 import time
-from pathlib import Path
 
 import numba
 import numpy as np
 
 from benchmarks._common import parse, report
+from benchmarks.peers import liggghts
 from fedem import dem
 
 R, RHO, E, NU, E_REST, MU = 1e-3, 2500.0, 5e6, 0.3, 0.5, 0.5
@@ -174,25 +168,12 @@ def run_fedem(N: int, kind: str, steps: int, threads: int) -> dict:
 # --------------------------------------------------------------------------- LIGGGHTS
 LIGGGHTS_IN = """\
 # fedem benchmarks/dem_deposition.py: the sphere pour of fedem, same particles
-atom_style granular
-atom_modify map array
-boundary f f f
-newton off
-communicate single vel yes
-units si
-read_data data.pour
-neighbor {skin} bin
-neigh_modify delay 0
-fix m1 all property/global youngsModulus peratomtype {E}
-fix m2 all property/global poissonsRatio peratomtype {nu}
-fix m3 all property/global coefficientRestitution peratomtypepair 1 {e}
-fix m4 all property/global coefficientFriction peratomtypepair 1 {mu}
-pair_style gran model hertz tangential history
+{header}{material}pair_style gran {model}
 pair_coeff * *
 timestep {dt!r}
 fix gravi all gravity {g} vector 0.0 0.0 -1.0
 fix cad all mesh/surface file box.stl type 1
-fix walls all wall/gran model hertz tangential history mesh n_meshes 1 meshes cad
+fix walls all wall/gran {model} mesh n_meshes 1 meshes cad
 fix integr all nve/sphere
 thermo_style custom step atoms ke
 thermo {steps}
@@ -201,68 +182,26 @@ write_dump all custom final.dump id x y z vx vy vz
 """
 
 
-def ensure_liggghts() -> str:
-    exe = shutil.which("liggghts")
-    if exe:
-        return exe
-    cmd = ["apt-get", "install", "-y", "--no-install-recommends", "liggghts"]
-    if subprocess.call(cmd) != 0:
-        subprocess.check_call(["apt-get", "update"])
-        subprocess.check_call(cmd)
-    return shutil.which("liggghts")
-
-
-def write_stl(path: Path, V, F):
-    lines = ["solid box"]
-    for f in F:
-        a, b, c = V[f]
-        n = np.cross(b - a, c - a)
-        n /= np.linalg.norm(n)
-        lines += [f"facet normal {n[0]:.17g} {n[1]:.17g} {n[2]:.17g}", "outer loop"]
-        lines += [f"vertex {p[0]:.17g} {p[1]:.17g} {p[2]:.17g}" for p in (a, b, c)]
-        lines += ["endloop", "endfacet"]
-    path.write_text("\n".join(lines + ["endsolid box"]) + "\n")
-
-
 def run_liggghts(N: int, steps: int, exe: str) -> dict:
     """The sphere pour of N in LIGGGHTS, single process: its loop time and bed."""
     d = scene(N, "spheres")
     c = d.clumps
     V, F = d.vertices, d.faces
     pad = 2 * R
-    with tempfile.TemporaryDirectory(prefix="fedem_liggghts_") as tmp:
-        tmp = Path(tmp)
-        write_stl(tmp / "box.stl", V, F)
-        hdr = [f"fedem pour N={N}", "", f"{N} atoms", "1 atom types",
-               f"{-pad!r} {WIDTH + pad!r} xlo xhi", f"{-pad!r} {WIDTH + pad!r} ylo yhi",
-               f"{-pad!r} {V[:, 2].max() + pad!r} zlo zhi", "", "Atoms", ""]
-        rows = [f"{i + 1} 1 {2 * c.radius[i]!r} {RHO!r} {x[0]!r} {x[1]!r} {x[2]!r}"
-                for i, x in enumerate(c.x)]
-        (tmp / "data.pour").write_text("\n".join(hdr + rows) + "\n")
-        (tmp / "in.pour").write_text(LIGGGHTS_IN.format(
-            skin=d.skin, E=E, nu=NU, e=E_REST, mu=MU, dt=d.dt, g=G, steps=steps))
-        env = {k: v for k, v in os.environ.items()
-               if not k.startswith(("OMPI_", "PMIX_", "PRTE_", "OPAL_"))}
-        ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        res = subprocess.run([exe, "-in", "in.pour", "-log", "log.pour", "-screen", "screen.pour",
-                              "-nocite"], cwd=tmp, env=env, capture_output=True, text=True,
-                             stdin=subprocess.DEVNULL, timeout=3600)
-        ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        log = (tmp / "log.pour").read_text() if (tmp / "log.pour").exists() else ""
-        m = re.search(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms",
-                      log)
-        if res.returncode != 0 or m is None:
-            raise RuntimeError(f"LIGGGHTS failed ({res.returncode}):\n{log[-3000:]}\n"
-                               f"{res.stdout[-2000:]}\n{res.stderr[-2000:]}")
-        loop = float(m.group(1))
-        atoms = int(m.group(4))
-        dump = np.loadtxt(tmp / "final.dump", skiprows=9)
+    mat, keys = liggghts.model(E, NU, E_REST, MU)
+    script = LIGGGHTS_IN.format(header=liggghts.HEADER.format(skin=d.skin), material=mat,
+                                model=keys, dt=d.dt, g=G, steps=steps)
+    out = liggghts.run(script, {
+        "box.stl": lambda p: liggghts.write_stl(p, V, F, "box"),
+        "data.in": lambda p: liggghts.write_data(p, c.x, c.radius, RHO, [-pad, -pad, -pad],
+                                                 [WIDTH + pad, WIDTH + pad, V[:, 2].max() + pad])},
+        exe)
+    dump = out["dump"]
     vol = np.full(len(dump), 4 / 3 * math.pi * R ** 3)
     zc, ke = bed(dump[:, 1:4], dump[:, 4:7], RHO * vol, vol)
-    cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
-    return {"N": N, "steps": steps, "loop_s": loop, "process_cpu_s": round(cpu, 3),
-            "atoms_end": atoms,
-            "sphere_steps_per_s": N * steps / loop, "z_c": zc, "ke_over_mgR": ke}
+    return {"N": N, "steps": steps, "loop_s": out["loop_s"],
+            "process_cpu_s": out["process_cpu_s"], "atoms_end": out["atoms"],
+            "sphere_steps_per_s": N * steps / out["loop_s"], "z_c": zc, "ke_over_mgR": ke}
 
 
 # --------------------------------------------------------------------------- main
@@ -280,7 +219,7 @@ def main(argv=None) -> dict:
     warm_up()
     table = []
     peer = {}
-    exe = ensure_liggghts() if extra.peer == "liggghts" else None
+    exe = liggghts.ensure() if extra.peer == "liggghts" else None
     for N, steps in plan["timed"].items():
         for kind in ("spheres", "clumps"):
             for t in thread_counts:
