@@ -174,7 +174,8 @@ def collapse(L0_d: int, aspect: float) -> dict:
     return {"L0": L0, "H0": H0, "a": H0 / L0, "aspect_target": aspect, "L_inf": L_inf,
             "runout": (L_inf - L0) / L0, "grains": c.n_clumps, "steps": steps + d.n_steps,
             "settled": settled, "stopped": stopped, "wall_s": time.perf_counter() - t0,
-            "x": c.x[:, :2].copy(), "r": c.radius.copy(), "dt": d.dt}
+            "x": c.x[:, :2].copy(), "r": c.radius.copy(), "dt": d.dt,
+            "checksum": d.checksum()}
 
 
 def fit_through_origin(a, y) -> float:
@@ -256,7 +257,12 @@ def main(argv=None) -> dict:
     from mpi4py import MPI  # the DEM is replicated: every rank runs, rank 0 reports
 
     runs, ev = run(a.level)
+    # the replicated DEM: every rank must hold the same final states, bit for bit
+    sums = MPI.COMM_WORLD.allgather([r["checksum"] for r in runs])
+    identical = all(s == sums[0] for s in sums)
     if MPI.COMM_WORLD.rank == 0:
+        print(f"{MPI.COMM_WORLD.size} rank(s), final states identical on every rank: "
+              f"{identical}; checksums {[c[:16] for c in sums[0]]}")
         for r in runs:
             print(f"a = {r['a']:.3f} (target {r['aspect_target']}): (L - L0)/L0 = "
                   f"{r['runout']:.3f}, {r['grains']} grains, {r['steps']} steps, "
@@ -271,6 +277,7 @@ def main(argv=None) -> dict:
         print(f"lambda1 = {ev['lambda1']:.3f} (reference band {ev['lambda1_band']}){extra}; "
               f"error |lambda1/{ev['lambda1_mid']:.2f} - 1| = {ev['error']:.3f} "
               f"(tolerance {LEVELS[a.level]['tol']}); plot {png}")
+    assert identical, sums
     assert all(r["settled"] and r["stopped"] for r in runs), "a column did not come to rest"
     assert ev["error"] <= LEVELS[a.level]["tol"], ev
     return ev
