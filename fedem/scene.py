@@ -36,8 +36,8 @@ TOML layout (every key optional unless marked; kinds are tagged by ``kind``)::
                                   # one | list (positions) | lattice (origin, counts,
                                   # spacing) | random (region, count, seed)
     [time]                        # end (required), cfl, dt_min, dt_max, dt (fixed)
-    [numerics]                    # degree, vof_sharpening, vof_cfl, kappa, dem_substeps,
-                                  # dem_dt_safety, min_cells_per_diameter, petsc
+    [numerics]                    # degree, vof_sharpening, vof_cfl, kappa, virtual_mass,
+                                  # dem_substeps, dem_dt_safety, min_cells_per_diameter, petsc
     [output]                      # interval, fields, bodies, tracks,
                                   # [[output.gauges]] (name, points | start, end, n)
 
@@ -238,15 +238,18 @@ class Time:
 class Numerics:
     """degree: velocity degree (pressure degree - 1: Taylor-Hood); vof_sharpening:
     THINC strength beta (0 = off); vof_cfl: the VOF sub-step CFL; kappa: the
-    penalty relaxation (f_s = rho beta (u_s - u) / (kappa dt)); dem_substeps:
-    DEM steps per fluid step; dem_dt_safety: allowed fraction of the Rayleigh
-    step; min_cells_per_diameter: the coarsest mesh accepted for a body;
+    penalty relaxation (f_s = rho beta (u_s - u) / (kappa dt)); virtual_mass:
+    C_V of the coupling's light-body stabilisation (fedem.coupling.resolved;
+    0 = off); dem_substeps: DEM steps per step of a dry scene (in a fluid the
+    coupling picks them, below dem_dt_safety x Rayleigh); dem_dt_safety:
+    allowed fraction of the Rayleigh step; min_cells_per_diameter: the coarsest mesh accepted for a body;
     petsc: {momentum|pressure|correction: {option: value}}."""
 
     degree: int = 2
     vof_sharpening: float = 2.5
     vof_cfl: float = 0.5
     kappa: float = 1.0
+    virtual_mass: float = 1.0
     dem_substeps: int = 10
     dem_dt_safety: float = 0.2
     min_cells_per_diameter: float = MIN_CELLS_PER_DIAMETER
@@ -447,11 +450,13 @@ class Scene:
             cs = self.clumps()[0]
             s = "s" if cs.n_clumps != 1 else ""
             ball = "disc" if self.domain.mode == "planar" else "sphere"
+            sub = (f"sub-steps below {n.dem_dt_safety:g} x Rayleigh" if self.phases.fluid
+                   else f"{n.dem_substeps} sub-steps")
             solid = (f"DEM {cs.n_clumps} clump{s} ({cs.n_spheres} "
-                     f"{ball}{'s' if cs.n_spheres != 1 else ''}, "
-                     f"{n.dem_substeps} sub-steps)")
+                     f"{ball}{'s' if cs.n_spheres != 1 else ''}, {sub})")
             if self.phases.fluid:
-                solid += f" + penalty coupling (kappa {n.kappa:g})"
+                solid += (f" + resolved coupling (penalty kappa {n.kappa:g}, virtual mass "
+                          f"{n.virtual_mass:g})")
         else:
             solid = "no bodies (no DEM, no coupling)"
         line = f"model: {dims} | {flow} | {solid}"
@@ -1102,6 +1107,9 @@ def _check_settings(scene: Scene, geo: Geometry) -> None:
     for k in ("kappa", "dem_substeps", "min_cells_per_diameter"):
         if not getattr(n, k) > 0:
             raise SceneError(f"numerics.{k}", f"must be > 0, got {getattr(n, k)!r}")
+    if not n.virtual_mass >= 0:
+        raise SceneError("numerics.virtual_mass", f"must be >= 0 (0 = off), got "
+                         f"{n.virtual_mass!r}")
     if n.vof_sharpening < 0:
         raise SceneError("numerics.vof_sharpening", f"must be >= 0 (0 = off), got "
                          f"{n.vof_sharpening!r}")

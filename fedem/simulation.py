@@ -3,24 +3,38 @@
 One step t^n -> t^n+1 follows DESIGN.md ("One coupled step"); each stage is an
 object built only when the scene needs it, and None otherwise:
 
-1. ``dem``         fedem.dem.DEM: the scene's clumps, the mesh boundary as walls,
-                   advanced over dt in numerics.dem_substeps sub-steps;
-2. ``projection``  the solid fraction beta and u_s from the clumps (fedem.coupling);
+1. ``dem``         fedem.dem.DEM: the scene's clumps, the mesh boundary as walls;
+2. ``projection``  fedem.coupling.Projection: the solid fraction beta (DG0) from
+                   the clumps, and the Penalty (u_s, the implicit forcing);
 3. ``flow``        vof -> fluid: fedem.vof.two_phase.TwoPhase (a free surface:
-                   VOF alpha on the monolithic solver) or fedem.fluid.IPCS (one phase);
-4. ``forces``      hydrodynamic force and torque per clump (fedem.coupling);
+                   VOF alpha on the monolithic solver) or fedem.fluid.IPCS (one
+                   phase), given the penalty;
+4. ``forces``      fedem.coupling.HydroForces: force and torque per clump;
 5. diagnostics, output (fields, bodies, gauges, tracks) and checkpoints.
 
-The scenes that run today: bodies without fluid (``phases.fluid = false``:
-the DEM alone), one-phase flow and water/air flow. Bodies in a fluid need the
-resolved coupling of issue #5 (stages 2 and 4), which is being built in
-fedem.coupling; until it lands such a scene is refused with a one-line
-SceneError naming ``bodies``, before anything is built.
+Stages 1-4 of bodies in a fluid are one ``coupling`` (ResolvedCoupling).
+
+The scenes that run: bodies without fluid (``phases.fluid = false``: the DEM
+alone), one-phase flow, water/air flow, and bodies in either fluid, stepped
+by fedem.coupling.ResolvedCoupling (stages 1-4 in the order above, dt from
+the flow's CFL rule and the bodies' travel; the coupling picks the DEM
+sub-steps itself, below dem_dt_safety x the Rayleigh step, one in free
+flight, so numerics.dem_substeps applies to dry scenes).
+
+Frames: 3-D and planar scenes share the DEM's world frame (planar: discs of
+unit depth in the x-y plane). An axisymmetric scene's coordinates are (r, z);
+its DEM is 3-D with the symmetry axis the world z axis (the frame of
+fedem.coupling.projection): a scene point (r, z) is the world point
+(r, 0, z), the clumps are rotated by +90 degrees about x into it, and the
+DEM walls are the meridian boundary revolved about the axis
+(:func:`revolved_walls`). Outputs (tracks, forces, body files) are written
+in the scene's frame.
 
 Restart: a checkpoint holds every array the stages step (the fluid's
 velocity and pressure levels and step history, the VOF's alpha, densities
-and counters, the DEM's whole state including its contact lists and spring
-history) and the loop's own clock; a restarted run rebuilds the same objects
+and counters, the DEM's whole state including its contact lists, spring
+history and sub-step, the coupling's held force, enclosed-momentum history
+and last accelerations) and the loop's own clock; a restarted run rebuilds the same objects
 on the same partition and overwrites their state. Time steps are never
 shortened to land on output times or on time.end (outputs are written at the
 first step at or after each output time; the run ends at the first step at or
@@ -216,9 +230,10 @@ class Flow:
     """Stage 3 (vof -> fluid): the scene's flow solver with a common face.
 
     solver: TwoPhase (a free surface) or IPCS (one phase); fluid: the
-    Navier-Stokes object (u, p, t, step_count); vof: the Advection or None."""
+    Navier-Stokes object (u, p, t, step_count); vof: the Advection or None;
+    penalty: the fedem.coupling.Penalty of bodies in the fluid, or None."""
 
-    def __init__(self, scene: Scene, domain):
+    def __init__(self, scene: Scene, domain, penalty=None):
         from . import fluid
 
         t, n = scene.time, scene.numerics
@@ -241,13 +256,13 @@ class Flow:
             self.solver = TwoPhase(domain, conds, gravity=scene.g, time_stepping=ts,
                                    phases=Phases(rho_water=water.rho, rho_air=air.rho,
                                                  mu_water=water.mu, mu_air=air.mu),
-                                   sharpening=thinc, vof_cfl=n.vof_cfl)
+                                   sharpening=thinc, vof_cfl=n.vof_cfl, penalty=penalty)
             self.fluid, self.vof = self.solver.fluid, self.solver.vof
             self.solver.set_initial(initial_alpha(scene, self.vof.faces))
         else:
             self.solver = self.fluid = fluid.IPCS(
                 domain, conds, rho=water.rho, mu=water.mu, gravity=scene.g,
-                time_stepping=ts, petsc=n.petsc or None, degree=n.degree)
+                time_stepping=ts, petsc=n.petsc or None, degree=n.degree, penalty=penalty)
             self.vof = None
             self.fluid.hydrostatic_pressure()
 
@@ -255,8 +270,8 @@ class Flow:
         return self.solver.next_dt()
 
     def step(self, dt: float):
-        """Advance over dt (s), which must be next_dt() (TwoPhase takes its own)."""
-        return self.solver.step() if self.vof is not None else self.solver.step(dt)
+        """Advance over dt (s)."""
+        return self.solver.step(dt)
 
     def drift(self) -> float:
         """Relative water-volume change since t = 0 (NaN without a free surface)."""
@@ -318,22 +333,90 @@ class Flow:
 DEM_THREADS_MIN_SPHERES = 5000
 
 
-def build_dem(scene: Scene, domain, dt: float, comm=MPI.COMM_WORLD):
-    """Stage 1: the DEM of the scene's bodies, with the whole mesh boundary as its
-    walls (one wall material: the first body's), sub-step dt / dem_substeps. On
-    several ranks (each replicates the DEM, the ranks fill the cores) and for
-    small scenes it runs on one thread."""
+#: azimuthal segments of the revolved DEM walls of an axisymmetric scene: the
+#: outer wall is a 16-gon (inscribed radius 0.981 R), where a body on the axis
+#: never reaches; horizontal walls, which it does reach, are exact
+REVOLVE_SEGMENTS = 16
+
+#: the rotation from an axisymmetric scene's frame ((r, z) in the x-y plane) to the
+#: DEM's world frame (r, 0, z): +90 degrees about x, (x, y, z) -> (x, -z, y)
+AXISYMMETRIC_ROTATION = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+def scene_clumps(scene: Scene):
+    """(ClumpSet, materials) of the scene in the DEM's world frame: as placed for
+    3-D and planar scenes, rotated into (r, 0, z) for axisymmetric ones."""
+    cs, mats, _ = scene.clumps()
+    if scene.domain.mode == "axisymmetric":
+        R = AXISYMMETRIC_ROTATION
+        cs.x[:] = cs.x @ R.T
+        cs.v[:] = cs.v @ R.T
+        cs.omega[:] = cs.omega @ R.T
+        s = math.sqrt(0.5)  # q_R (w, x, y, z) composed before each clump's own rotation
+        w, x, y, z = cs.q.T.copy()
+        cs.q[:] = np.stack([s * (w - x), s * (x + w), s * (y - z), s * (z + y)], axis=1)
+    return cs, mats
+
+
+def to_scene_frame(scene: Scene, a: np.ndarray) -> np.ndarray:
+    """World vectors (n, 3) in the scene's components (n, gdim): (r, z) = (x, z)
+    in axisymmetric scenes, the first gdim otherwise."""
+    if scene.domain.mode == "axisymmetric":
+        return a[:, [0, 2]]
+    return a[:, : scene.gdim]
+
+
+def revolved_walls(vertices: np.ndarray, faces: np.ndarray,
+                   n: int = REVOLVE_SEGMENTS) -> tuple[np.ndarray, np.ndarray]:
+    """The triangles (world frame, m) of the meridian segments (vertices (nv, 3)
+    as (r, z, 0), faces (nf, 2)) revolved about the z axis in n sectors; segments
+    on the axis are dropped, a segment with one end on the axis becomes a fan."""
+    r, z = vertices[:, 0], vertices[:, 1]
+    on_axis = np.abs(r) <= 1e-12 * max(float(np.abs(vertices).max()), 1e-300)
+    th = 2.0 * np.pi * np.arange(n) / n
+    ring = np.stack([r[:, None] * np.cos(th), r[:, None] * np.sin(th),
+                     np.broadcast_to(z[:, None], (len(r), n))], axis=-1)  # (nv, n, 3)
+    idx = np.arange(len(r) * n).reshape(len(r), n)
+    idx[on_axis] = idx[on_axis][:, :1]  # one vertex for a point on the axis
+    k, k1 = np.arange(n), (np.arange(n) + 1) % n
+    tris = []
+    for a, b in faces:
+        if on_axis[a] and on_axis[b]:
+            continue
+        if on_axis[a]:
+            tris.append(np.stack([idx[a, k], idx[b, k], idx[b, k1]], axis=1))
+        elif on_axis[b]:
+            tris.append(np.stack([idx[a, k], idx[b, k], idx[a, k1]], axis=1))
+        else:
+            tris.append(np.stack([idx[a, k], idx[b, k], idx[b, k1]], axis=1))
+            tris.append(np.stack([idx[a, k], idx[b, k1], idx[a, k1]], axis=1))
+    tris = np.concatenate(tris) if tris else np.zeros((0, 3), dtype=np.int64)
+    used, inv = np.unique(tris, return_inverse=True)
+    return ring.reshape(-1, 3)[used].copy(), inv.reshape(-1, 3).astype(np.int64)
+
+
+def build_dem(scene: Scene, domain, dt: float, clumps=None, materials=None,
+              comm=MPI.COMM_WORLD):
+    """Stage 1: the DEM of the scene's bodies (clumps, materials: scene_clumps(scene)
+    by default), with the whole mesh boundary as its walls (one wall material: the
+    first body's; revolved about the axis in axisymmetric scenes), sub-step dt /
+    dem_substeps. On several ranks (each replicates the DEM, the ranks fill the
+    cores) and for small scenes it runs on one thread."""
     import numba
 
     from .dem import DEM
 
-    cs, mats, _ = scene.clumps()
-    if comm.size > 1 or cs.n_spheres < DEM_THREADS_MIN_SPHERES:
+    if clumps is None:
+        clumps, materials = scene_clumps(scene)
+    if comm.size > 1 or clumps.n_spheres < DEM_THREADS_MIN_SPHERES:
         numba.set_num_threads(1)
     g = np.zeros(3)
     g[: scene.gdim] = scene.g
-    walls = domain.walls
-    return DEM(cs, mats, walls=(walls.vertices, walls.faces), wall_material=0, gravity=g,
+    walls = (domain.walls.vertices, domain.walls.faces)
+    if scene.domain.mode == "axisymmetric":
+        g = AXISYMMETRIC_ROTATION @ g
+        walls = revolved_walls(*walls)
+    return DEM(clumps, materials, walls=walls, wall_material=0, gravity=g,
                dt=dt / scene.numerics.dem_substeps, dt_safety=scene.numerics.dem_dt_safety)
 
 
@@ -402,10 +485,6 @@ class Simulation:
     def __init__(self, scene: Scene, out="out", *, restart=None, progress: bool = True,
                  comm=MPI.COMM_WORLD):
         scene.validate()
-        if scene.bodies and scene.phases.fluid:
-            raise SceneError("bodies", "bodies in a fluid need the resolved coupling "
-                             "(fedem.coupling, issue #5), not built yet; a dry DEM run "
-                             "takes phases.fluid = false")
         self.scene, self.comm = scene, comm
         self.out = Path(out)
         self.rank0 = comm.rank == 0
@@ -413,13 +492,34 @@ class Simulation:
         ckpt = self._read_restart(restart) if restart is not None else None
         self._say(scene.model())
         self.domain = build_domain(scene, comm)
-        self.flow = Flow(scene, self.domain) if scene.phases.fluid else None
         self.dt_fixed = scene.time.dt if scene.time.dt is not None else scene.time.dt_max
-        self.dem = build_dem(scene, self.domain, self._dem_dt0(), comm) if scene.bodies else None
-        self.projection = None  # fedem.coupling (issue #5): bodies in a fluid
-        self.forces = None
+        self.projection = self.penalty = self.forces = self.coupling = None
+        clumps, materials = scene_clumps(scene) if scene.bodies else (None, None)
+        if scene.bodies and scene.phases.fluid:
+            from .coupling import Penalty, Projection
+
+            self.projection = Projection(self.domain, clumps)
+            self.penalty = Penalty(self.projection, kappa=scene.numerics.kappa)
+        self.flow = Flow(scene, self.domain, self.penalty) if scene.phases.fluid else None
+        self.dem = (build_dem(scene, self.domain, self._dem_dt0(), clumps, materials, comm)
+                    if scene.bodies else None)
+        if self.projection is not None:
+            from .coupling import ResolvedCoupling
+
+            self.coupling = ResolvedCoupling(
+                self.dem, self.projection, self.penalty, self.flow.solver,
+                virtual_mass=scene.numerics.virtual_mass, rho_fluid=scene.phases.water.rho)
+            self.forces = self.coupling.forces
+            if scene.domain.mode == "planar":
+                # the coupling's virtual mass turns the rotation with the mean principal
+                # moment; a disc of unit depth turns about z alone, and its in-plane
+                # moments (~ m / 12 for the 1 m depth) made that mean 5000 times Izz
+                # (d = 1 cm): a free disc's spin blew up in 3 steps
+                c = self.coupling
+                c.inertia = np.repeat(c.inertia[:, 2:], 3, axis=1)
+                c.I_v = np.repeat(c.I_v[:, 2:], 3, axis=1)
         self.t, self.step_count, self.n_out, self.segment = 0.0, 0, 0, 0
-        self.last_dt, self.last_cfl = 0.0, 0.0
+        self.last_dt, self.last_cfl, self.last_substeps = 0.0, 0.0, 0
         self._out_step = self._ck_step = -1  # the steps of the last output and checkpoint
         if ckpt is not None:
             self._restore(ckpt)
@@ -466,8 +566,11 @@ class Simulation:
         self.comm.Barrier()
         self.fields = None
         if self.flow is not None and o.fields:
-            self.fields = FieldWriter(self.out / "fields", self.domain.mesh,
-                                      self.flow.functions(), o.fields, self.segment)
+            funcs = self.flow.functions()
+            if self.projection is not None:
+                funcs["beta"] = self.projection.beta
+            self.fields = FieldWriter(self.out / "fields", self.domain.mesh, funcs, o.fields,
+                                      self.segment)
         self.bodies = None
         if self.dem is not None and o.bodies:
             self.bodies = BodyWriter(self.out / "bodies", restart_time=restart_time,
@@ -484,19 +587,35 @@ class Simulation:
                 cols += [f"eta_{n}" for n in names]
         if self.dem is not None:
             cols += ["max_body_speed", "dem_energy"]
-            w = ("wz",) if gdim == 2 else ("wx", "wy", "wz")
-            axes = "xyz"[:gdim]
+            if self.coupling is not None:
+                cols += ["dem_substeps"]
             for k in o.tracks:
-                cols += [f"body{k}_{a}" for a in axes] + [f"body{k}_v{a}" for a in axes]
-                cols += [f"body{k}_{a}" for a in w]
+                cols += self._track_columns(k)
         self.series = TimeSeries(self.out / "series.csv", cols, restart_time=restart_time,
                                  comm=self.comm)
+
+    def _axes(self) -> tuple[str, str]:
+        """(position/force component names, angular ones) in the scene's frame."""
+        mode = self.scene.domain.mode
+        if mode == "axisymmetric":  # the bodies sit on the axis and do not spin
+            return "rz", ""
+        return ("xy", "z") if mode == "planar" else ("xyz", "xyz")
+
+    def _track_columns(self, k: int) -> list:
+        axes, rot = self._axes()
+        cols = [f"body{k}_{a}" for a in axes] + [f"body{k}_v{a}" for a in axes]
+        cols += [f"body{k}_w{a}" for a in rot]
+        if self.coupling is not None:
+            cols += [f"body{k}_F{a}" for a in axes] + [f"body{k}_T{a}" for a in rot]
+        return cols
 
     def row(self) -> dict:
         """The time-series values now (collective): dt (s), CFL, water volume (m^3,
         m^2 in 2-D) and drift, gauge elevations (m), max body speed (m/s), DEM
-        energy (J), tracked clumps' centre (m), velocity (m/s), angular velocity
-        (rad/s)."""
+        energy (J), the DEM sub-steps of the last coupled step, tracked clumps'
+        centre (m), velocity (m/s), angular velocity (rad/s) and, in a fluid,
+        the hydrodynamic force (N; planar: per metre of depth) and torque (N m)
+        on them, all in the scene's frame."""
         r = {"dt": self.last_dt, "cfl": self.last_cfl}
         if self.flow is not None and self.flow.vof is not None:
             v = self.flow.vof
@@ -506,16 +625,24 @@ class Simulation:
                 eta = self.gauges.read(v.cell_values()[: v.faces.n_owned])
                 r |= {f"eta_{n}": e for n, e in zip(self.gauges.names, eta, strict=True)}
         if self.dem is not None:
-            c, gdim = self.dem.clumps, self.scene.gdim
+            c = self.dem.clumps
             r["max_body_speed"] = self.max_body_speed()
             r["dem_energy"] = self.dem.energy()["total"]
-            for k in self.scene.output.tracks:
-                for i, a in enumerate("xyz"[:gdim]):
-                    r[f"body{k}_{a}"] = c.x[k, i]
-                    r[f"body{k}_v{a}"] = c.v[k, i]
-                for i, a in enumerate("xyz"):
-                    if f"body{k}_w{a}" in self.series.columns:
-                        r[f"body{k}_w{a}"] = c.omega[k, i]
+            if self.coupling is not None:
+                r["dem_substeps"] = self.last_substeps
+            axes, rot = self._axes()
+            tracks = list(self.scene.output.tracks)
+            vec = {"": c.x, "v": c.v}
+            if self.forces is not None:
+                vec["F"] = self.forces.force
+            for name, a in vec.items():
+                a = to_scene_frame(self.scene, a[tracks])
+                for j, k in enumerate(tracks):
+                    r |= {f"body{k}_{name}{ax}": a[j, i] for i, ax in enumerate(axes)}
+            ang = {"w": c.omega} | ({"T": self.forces.torque} if self.forces is not None else {})
+            for name, a in ang.items():
+                for k in tracks:
+                    r |= {f"body{k}_{name}{ax}": a[k, "xyz".index(ax)] for ax in rot}
         return r
 
     def write_output(self) -> None:
@@ -524,7 +651,13 @@ class Simulation:
         if self.fields is not None:
             self.fields.write(self.t)
         if self.bodies is not None:
-            self.bodies.write_clumps(self.t, self.dem.clumps)
+            from .io.bodies import sphere_state
+
+            st = sphere_state(self.dem.clumps)
+            if self.scene.domain.mode == "axisymmetric":  # in the mesh's (r, z, 0)
+                for k in ("centres", "velocity"):
+                    st[k] = st[k] @ AXISYMMETRIC_ROTATION
+            self.bodies.write(self.t, **st)
         self.series.append(self.t, self.row())
 
     def max_body_speed(self) -> float:
@@ -540,11 +673,13 @@ class Simulation:
 
         self._ck_step = self.step_count
         fields = self.flow.state() if self.flow is not None else {}
+        dem = dem_state(self.dem) if self.dem is not None else None
+        if self.coupling is not None:
+            dem |= {f"coupling.{k}": v for k, v in self.coupling.state().items()}
         info = {"t": self.t, "step": self.step_count, "n_out": self.n_out,
                 "segment": self.segment, "last_dt": self.last_dt, "last_cfl": self.last_cfl}
         return checkpoint.write(self.checkpoint_dir, t=self.t, step=self.step_count,
-                                fields=fields,
-                                dem=dem_state(self.dem) if self.dem is not None else None,
+                                fields=fields, dem=dem,
                                 scene=self.scene.to_toml(), info=info, comm=self.comm,
                                 keep=CHECKPOINT_KEEP)
 
@@ -553,6 +688,11 @@ class Simulation:
             self.flow.set_state(ck.fields)
         if self.dem is not None:
             set_dem_state(self.dem, ck.dem)
+        if self.coupling is not None:
+            self.coupling.set_state({k.partition(".")[2]: v for k, v in ck.dem.items()
+                                     if k.startswith("coupling.")})
+            self.projection.update()  # beta and u_s of the restored clumps
+            self.penalty.update()
         i = ck.info
         self.t, self.step_count, self.n_out = float(i["t"]), int(i["step"]), int(i["n_out"])
         self.last_dt, self.last_cfl = float(i["last_dt"]), float(i["last_cfl"])
@@ -562,23 +702,30 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def next_dt(self) -> float:
-        """dt (s) of the next step: the flow's CFL rule, or the fixed dt without fluid."""
+        """dt (s) of the next step: the coupling's (the flow's CFL rule and the bodies'
+        travel), the flow's, or the fixed dt without fluid."""
+        if self.coupling is not None:
+            return self.coupling.next_dt()
         return self.flow.next_dt() if self.flow is not None else self.dt_fixed
 
     def step(self) -> None:
         """One step t^n -> t^n+1 through the stages the scene has."""
+        if self.coupling is not None:  # dem -> projection -> (vof) -> fluid -> forces
+            s = self.coupling.step()
+            self.t, self.last_cfl, self.last_dt = s.t, s.cfl, s.dt
+            self.last_substeps = s.dem_substeps
+            self.step_count += 1
+            return
         dt = self.next_dt()
         if self.dem is not None:
             n = self.scene.numerics.dem_substeps
             self.dem.dt = dt / n
             self.dem.step(n)
-        # projection (beta, u_s) would come here: fedem.coupling, issue #5
         if self.flow is not None:
             info = self.flow.step(dt)
             self.t, self.last_cfl = self.flow.fluid.t, info.cfl
         else:
             self.t += dt
-        # forces (hydrodynamic force/torque per clump) would come here
         self.last_dt = dt
         self.step_count += 1
 

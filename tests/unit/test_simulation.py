@@ -6,6 +6,10 @@
   dry DEM scene with colliding clumps and for water/air;
 - a wave gauge in still water reads the level: to round-off when the level is
   meshed (the default for a level in a tank), to a fraction of a cell when not;
+- bodies in water (the resolved coupling): a sphere released from rest starts
+  with the acceleration of its weight less buoyancy over its mass plus the added
+  mass, a neutrally buoyant one stays put, a coupled restart is bit for bit, and
+  demos/scenes/falling_sphere.toml steps exactly as demos/falling_sphere.py;
 - Ctrl-C leaves a readable checkpoint that continues; a run that blows up stops
   with one line and keeps its checkpoint; bad input is one line and exit code 2.
 """
@@ -69,6 +73,27 @@ def dam(end, h=0.01, **time) -> dict:
             "time": {"end": end, "cfl": 0.5, "dt_max": 2e-3, **time},
             "output": {"interval": 0.01, "fields": ["u", "p", "alpha"],
                        "gauges": [{"name": "g", "start": [0.02], "end": [0.18], "n": 5}]}}
+
+
+def sphere(end, rho_p=1200.0, cells=10, **time) -> dict:
+    """A sphere (R = 5 mm) released from rest on the axis of a closed cylinder of
+    water (radius 6 R, height 12 R), axisymmetric; `cells` per diameter within a
+    box around its path, 3 times coarser outside; 1 ms steps unless `time` says."""
+    R = 0.005
+    h = 2 * R / cells
+    return {"name": "sphere in water",
+            "domain": {"builder": "tank", "mode": "axisymmetric",
+                       "params": {"size": [6 * R, 12 * R], "h": 3 * h,
+                                  "refine": [{"kind": "box", "lo": [0.0, 4 * R],
+                                              "hi": [1.5 * R, 10 * R], "h": h,
+                                              "grow": 2 * R}]}},
+            "phases": {"water": {"rho": 1000.0, "mu": 1e-3}},
+            "boundary": {"left": {"kind": "free_slip"}},
+            "bodies": [{"template": "sphere", "params": {"R": R}, "density": rho_p,
+                        "placement": {"kind": "one", "position": [0.0, 7 * R]}}],
+            "time": {"end": end, **(time or {"dt": 1e-3})},
+            "numerics": {"dem_substeps": 200},  # only the scene check reads it in water
+            "output": {"interval": 1e-3, "fields": [], "bodies": False, "tracks": [0]}}
 
 
 def run(data, out, restart=None) -> dict:
@@ -246,7 +271,7 @@ def test_blow_up_stops_with_one_line_and_keeps_the_checkpoint(tmp_path):
 @pytest.mark.parametrize("base, edit, key", [
     (dry, lambda d: d["time"].update(end=-1.0), "time.end"),
     (dry, lambda d: d["output"].update(fields=["u"]), "output.fields[0]"),
-    (dry, lambda d: d.update(phases={"fluid": True}), "bodies"),  # bodies in water: issue #5
+    (dry, lambda d: d["numerics"].update(virtual_mass=-1.0), "numerics.virtual_mass"),
     (dam, lambda d: d["numerics"].update(degree=3), "numerics.degree"),  # not ignored
 ])
 def test_bad_scene_is_one_line_and_exit_2(tmp_path, base, edit, key):
@@ -282,3 +307,90 @@ def test_grains_demo_scene_only_loses_energy(tmp_path):
     cols, rows = timeseries.read(tmp_path / "series.csv")
     E = rows[:, cols.index("dem_energy")]
     assert np.all(E <= E[0] * (1 + 1e-9)) and E[-1] < 0.97 * E[0]
+
+
+# ---------------------------------------------------------------------------- bodies in water
+def test_sphere_starts_with_the_added_mass_acceleration(tmp_path):
+    """From rest, before drag and the (unresolved) history force act, a sphere of
+    1200 kg/m^3 in water accelerates at g (rho_p - rho_f) / (rho_p + rho_f / 2)
+    (potential flow: added mass of half the displaced water). Measured over the
+    first 10 ms (a = 2 |dz| / t^2, 10 steps): 0.851 of it at 10 cells per diameter,
+    0.886 at 20; the diffuse penalty interface carries fluid with the body (an
+    effective added mass of 0.8 and 0.7), which shrinks as the mesh is refined."""
+    rho_p, rho_f = 1200.0, 1000.0
+    a0 = G * (rho_p - rho_f) / (rho_p + rho_f / 2)
+    err = {}
+    for cells in (10, 20):
+        out = tmp_path / f"c{cells}"
+        sim = Simulation(Scene.from_dict(sphere(0.01, rho_p, cells)), out, progress=False)
+        assert sim.coupling is not None and sim.dem.clumps.x[0].tolist() == [0, 0, 0.035]
+        sim.run()
+        cols, rows = timeseries.read(out / "series.csv")
+        t, z = rows[:, 0], rows[:, cols.index("body0_z")]
+        assert len(t) == 11 and np.all(rows[:, cols.index("body0_r")] == 0)
+        err[cells] = 2 * (z[0] - z[-1]) / t[-1] ** 2 / a0 - 1
+    assert abs(err[10]) < 0.17 and abs(err[20]) < 0.13
+    assert abs(err[20]) < abs(err[10])  # converging
+
+
+def test_neutrally_buoyant_sphere_stays_put(tmp_path):
+    """rho_p = rho_f: weight and buoyancy cancel, up to the projected volume's error
+    eps (buoyancy rho_f g eps V too much): the sphere moves only at that
+    acceleration, g eps rho_f / (rho_p + rho_f / 2) within 50 %, ~1e-5 g."""
+    sim = Simulation(Scene.from_dict(sphere(0.02, 1000.0)), tmp_path, progress=False)
+    eps = float(sim.projection.clump_volumes()[0] / sim.dem.clumps.volume[0] - 1)
+    sim.run()
+    cols, rows = timeseries.read(tmp_path / "series.csv")
+    t, v = rows[:, 0], rows[:, cols.index("body0_vz")]
+    a_eps = G * eps / 1.5
+    assert abs(eps) < 1e-4
+    np.testing.assert_allclose(v[1:] / t[1:], a_eps, rtol=0.5, atol=1e-6 * G)
+    # the hydrodynamic force is the buoyancy, rho_f g V = the weight, to eps
+    F = rows[:, cols.index("body0_Fz")]
+    W = 1000.0 * G * sim.dem.clumps.volume[0]
+    np.testing.assert_allclose(F, W, rtol=2 * max(abs(eps), 1e-5))
+
+
+def test_coupled_restart_is_bit_for_bit(tmp_path):
+    full, half = tmp_path / "full", tmp_path / "half"
+
+    def scene(end):  # adaptive dt (the coupling's body-travel rule), the beta field
+        d = sphere(end, cells=8, cfl=0.5, dt_max=2e-3)
+        d["output"].update(fields=["u", "p", "beta"], interval=2e-3)
+        return d
+
+    run(scene(0.016), full)
+    run(scene(0.008), half)
+    run(scene(0.016), half, restart=half)
+    ck = assert_same_checkpoints(full / "checkpoint", half / "checkpoint")
+    assert ck.step >= 8 and ck.dem["dem.clock.dt"] > 0 and ck.dem["coupling.step_count"] == ck.step
+    assert ck.dem["coupling.force"][0, 2] != 0 and np.any(ck.dem["coupling.accel"] != 0)
+    cf, rf = timeseries.read(full / "series.csv")
+    _, rh = timeseries.read(half / "series.csv")
+    common = np.isin(rh[:, 0], rf[:, 0])
+    assert np.array_equal(rh[common], rf)
+    assert "body0_Fz" in cf and rf[-1, cf.index("body0_vz")] < -0.01  # falling
+    assert {p.stem for p in (full / "fields").iterdir()} == {"flow_000", "phase_000"}
+
+
+def test_falling_sphere_scene_is_the_demo_case(tmp_path):
+    """demos/scenes/falling_sphere.toml is demos/falling_sphere.py's seed case at
+    its quick level (terminal velocity 4.2 % from the drag curve there): the same
+    mesh and, step by step, the same sphere, to the bit."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "demos"))
+    import falling_sphere as demo
+
+    sim = Simulation(Scene.from_toml(ROOT / "demos" / "scenes" / "falling_sphere.toml"),
+                     tmp_path, progress=False)
+    _, cp = demo.build("seed", demo.LEVELS["quick"]["cells"])
+    assert np.array_equal(sim.domain.mesh.geometry.x, cp.fluid.msh.geometry.x)
+    a, b = sim.dem.clumps, cp.dem.clumps
+    for _ in range(6):
+        sim.step()
+        s = cp.step()
+        assert sim.t == s.t
+        assert np.array_equal(a.x, b.x) and np.array_equal(a.v, b.v)
+        assert np.array_equal(sim.forces.force, cp.forces.force)
+    assert b.v[0, 2] < -0.01  # released from rest, under way
