@@ -10,7 +10,10 @@ where the 2-rank run to T does, to round-off: not bit for bit, because two
 identical 2-rank runs already differ by round-off (MUMPS' parallel
 factorisation is not reproducible; serial restarts are bit for bit, see
 tests/unit/test_simulation.py). The dry DEM (the same on every rank) gives
-the serial series bit for bit.
+the serial series bit for bit. A sphere falling in water (the resolved
+coupling: each rank projects onto its own cells, the hydrodynamic force is
+summed over the ranks and the replicated DEM moves with it) follows the
+serial trajectory and force to round-off.
 """
 
 import json
@@ -22,7 +25,7 @@ import pytest
 from fedem.io import checkpoint, timeseries
 from fedem.scene import Scene
 from tests.conftest import mpirun
-from tests.unit.test_simulation import dam, dry
+from tests.unit.test_simulation import dam, dry, sphere
 
 
 def write(tmp: Path, name: str, data: dict) -> Path:
@@ -91,3 +94,18 @@ def test_dry_dem_two_ranks_is_the_serial_run(tmp_path):
     ck2 = np.load(checkpoint.latest(tmp_path / "two" / "checkpoint") / "dem.npz")
     for k in ("clumps.x", "clumps.v", "clumps.q", "clumps.omega"):
         assert np.array_equal(ck1[k], ck2[k])
+
+
+@pytest.mark.mpi
+def test_coupled_sphere_two_ranks_follow_the_serial_trajectory(tmp_path):
+    scene = write(tmp_path, "sphere", sphere(0.012, cells=8, cfl=0.5, dt_max=2e-3))
+    fedem_run(1, scene, tmp_path / "one")
+    fedem_run(2, scene, tmp_path / "two")
+    c1, s1 = timeseries.read(tmp_path / "one" / "series.csv")
+    c2, s2 = timeseries.read(tmp_path / "two" / "series.csv")
+    assert c1 == c2 and len(s1) == len(s2) > 6
+    np.testing.assert_allclose(s2[:, 0], s1[:, 0], rtol=1e-12)  # the same steps
+    for k in ("body0_z", "body0_vz", "body0_Fz"):
+        i = c1.index(k)
+        np.testing.assert_allclose(s2[1:, i], s1[1:, i], rtol=1e-6, err_msg=k)
+    assert s1[-1, c1.index("body0_vz")] < -0.01  # it did fall
