@@ -242,8 +242,8 @@ class Numerics:
     C_V of the coupling's light-body stabilisation (fedem.coupling.resolved;
     0 = off); dem_substeps: DEM steps per step of a dry scene (in a fluid the
     coupling picks them, below dem_dt_safety x Rayleigh); dem_dt_safety:
-    allowed fraction of the Rayleigh step; min_cells_per_diameter: the coarsest mesh accepted for a body;
-    petsc: {momentum|pressure|correction: {option: value}}."""
+    allowed fraction of the Rayleigh step; min_cells_per_diameter: the
+    coarsest mesh accepted for a body; petsc: {momentum|pressure|correction: {option: value}}."""
 
     degree: int = 2
     vof_sharpening: float = 2.5
