@@ -289,8 +289,12 @@ class Flow:
     def _objects(self) -> dict:
         if self.vof is None:
             return {"fluid": self.fluid}
-        return {"fluid": self.fluid, "vof": self.vof, "two_phase": self.solver,
-                "fluxes": self.solver.fluxes}
+        out = {"fluid": self.fluid, "vof": self.vof, "two_phase": self.solver,
+               "fluxes": self.solver.fluxes}
+        potential = getattr(self.solver, "potential", None)
+        if potential is not None:  # the interface gravity potential: its solve starts
+            out["potential"] = potential  # from the last phi
+        return out
 
     def state(self) -> dict:
         """This rank's arrays and clocks of the flow, with its mesh nodes (to check
