@@ -766,6 +766,8 @@ class Simulation:
                         else None
                     where = f"; last checkpoint in {last}" if last else ""
                     msg = str(e).splitlines()[0]
+                    if self.coupling is not None:  # name the scene's key
+                        msg = msg.replace("virtual_mass = ", "numerics.virtual_mass = ")
                     if "t = " not in msg:  # the fluid's messages name step, time and CFL
                         msg += f" (step {self.step_count + 1} from t = {self.t:.6g} s)"
                     raise RunStopped(f"run stopped: {msg}{where}") from None

@@ -8,7 +8,8 @@
   meshed (the default for a level in a tank), to a fraction of a cell when not;
 - bodies in water (the resolved coupling): a sphere released from rest starts
   with the acceleration of its weight less buoyancy over its mass plus the added
-  mass, a neutrally buoyant one stays put, a coupled restart is bit for bit, and
+  mass, a light one rises with the same added mass, a neutrally buoyant one
+  stays put, a coupled restart is bit for bit, and
   demos/scenes/falling_sphere.toml steps exactly as demos/falling_sphere.py;
 - Ctrl-C leaves a readable checkpoint that continues; a run that blows up stops
   with one line and keeps its checkpoint; bad input is one line and exit code 2.
@@ -331,6 +332,32 @@ def test_sphere_starts_with_the_added_mass_acceleration(tmp_path):
         err[cells] = 2 * (z[0] - z[-1]) / t[-1] ** 2 / a0 - 1
     assert abs(err[10]) < 0.17 and abs(err[20]) < 0.13
     assert abs(err[20]) < abs(err[10])  # converging
+
+
+def test_light_sphere_rises_with_the_same_added_mass(tmp_path):
+    """A sphere of 300 kg/m^3 rises; its start gives the same effective added-mass
+    coefficient C = (rho_p - rho_f) g / (rho_f a) - rho_p / rho_f as the heavy
+    sphere at the same mesh (measured 0.80 and 0.80 at 10 cells per diameter):
+    the coupling's error is in the entrained fluid, not in how it treats a light
+    body (virtual mass on, numerics.virtual_mass = 1). Without the virtual mass the
+    explicit exchange amplifies and the run stops with one line naming the key."""
+    C = {}
+    for rho_p in (1200.0, 300.0):
+        out = tmp_path / f"rho{rho_p:g}"
+        run(sphere(0.01, rho_p), out)
+        cols, rows = timeseries.read(out / "series.csv")
+        t, z = rows[:, 0], rows[:, cols.index("body0_z")]
+        a = 2 * (z[-1] - z[0]) / t[-1] ** 2
+        C[rho_p] = (rho_p - 1000.0) * -G / (1000.0 * a) - rho_p / 1000.0
+    assert C[300.0] == pytest.approx(C[1200.0], abs=0.05)
+    assert 0.5 <= C[1200.0] < 1.0  # potential flow: 1/2 (the test above)
+    d = sphere(0.05, 300.0)
+    d["numerics"]["virtual_mass"] = 0.0
+    with pytest.raises(RunStopped) as e:
+        run(d, tmp_path / "explicit")
+    msg = str(e.value)
+    assert len(msg.splitlines()) == 1 and "coupling unstable" in msg
+    assert "numerics.virtual_mass = 0" in msg and "last checkpoint in" in msg
 
 
 def test_neutrally_buoyant_sphere_stays_put(tmp_path):
