@@ -360,6 +360,31 @@ def test_light_sphere_rises_with_the_same_added_mass(tmp_path):
     assert "numerics.virtual_mass = 0" in msg and "last checkpoint in" in msg
 
 
+def test_disc_starts_with_the_added_mass_of_a_cylinder(tmp_path):
+    """Planar: a disc (a cylinder of unit depth) of 1200 kg/m^3 starts at
+    g (rho_p - rho_f) / (rho_p + rho_f), its added mass the displaced water's;
+    measured 0.86 of it over 10 ms at 10 cells per diameter. It falls
+    straight: its spin from the mesh's asymmetry keeps omega R below 5 % of its
+    speed (before the coupling's rotation took the disc's own moment it blew up
+    within 3 steps)."""
+    R = 0.005
+    d = sphere(0.01)
+    h = d["domain"]["params"]["refine"][0]["h"]
+    d["domain"] = {"builder": "tank", "mode": "planar",
+                   "params": {"size": [12 * R, 12 * R], "h": 3 * h,
+                              "refine": [{"kind": "box", "lo": [4.5 * R, 4 * R],
+                                          "hi": [7.5 * R, 10 * R], "h": h, "grow": 2 * R}]}}
+    d["boundary"] = {}
+    d["bodies"][0]["placement"]["position"] = [6 * R, 7 * R]
+    run(d, tmp_path)
+    cols, rows = timeseries.read(tmp_path / "series.csv")
+    t, y, vy, wz = (rows[:, cols.index(c)] for c in ("t", "body0_y", "body0_vy", "body0_wz"))
+    a0 = G * 200.0 / 2200.0
+    assert 2 * (y[0] - y[-1]) / t[-1] ** 2 == pytest.approx(a0, rel=0.17)
+    assert np.all(np.abs(wz[1:]) * R < 0.05 * np.abs(vy[1:]))
+    assert np.abs(rows[:, cols.index("body0_x")] - 6 * R).max() < 1e-3 * R
+
+
 def test_neutrally_buoyant_sphere_stays_put(tmp_path):
     """rho_p = rho_f: weight and buoyancy cancel, up to the projected volume's error
     eps (buoyancy rho_f g eps V too much): the sphere moves only at that
