@@ -349,6 +349,19 @@ def wall_contacts(p0, p1, p2, r, vert, faces, plane, cand, lo, hi, tol, key, q, 
     return n
 
 
+@njit
+def _may_touch(p0, p1, p2, r, plane, cand, lo, hi):
+    """Whether a candidate face cand[lo:hi] of a sphere (centre p m, radius r
+    m) passes the plane test of :func:`wall_contacts`: most spheres near a
+    wall do not touch it, and the call with its dozen arrays costs more."""
+    reach = r * (1.0 + _PLANE_MARGIN)
+    for kk in range(lo, hi):
+        f = cand[kk]
+        if abs(plane[f, 0] * p0 + plane[f, 1] * p1 + plane[f, 2] * p2 - plane[f, 3]) <= reach:
+            return True
+    return False
+
+
 #: spheres per work chunk of the threaded wall loop, at least (scratch is per chunk)
 _CHUNK = 1024
 
@@ -404,6 +417,8 @@ def wall_forces(s_pos, s_rad, s_clump, x, v, omega, mass, c_mat, vert, faces, pl
             p1 = s_pos[i, 1]
             p2 = s_pos[i, 2]
             r = s_rad[i]
+            if w_count[i] == 0 and not _may_touch(p0, p1, p2, r, plane, wc_face, lo, hi):
+                continue  # the plane test of wall_contacts, without calling it
             m = wall_contacts(p0, p1, p2, r, vert, faces, plane, wc_face, lo, hi, FEATURE_TOL,
                               key, q, delta, face, keep)
             if m < 0 or m > S:
