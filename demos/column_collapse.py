@@ -39,6 +39,22 @@ Measured: lambda1 = 1.96 at quick, in the upper half of the band, above
 the experiments and near the continuum: round discs stay more mobile than
 real grains even with the rolling torque. A single collapse is chaotic
 (run-outs move by ~10 % with the packing), so the band is the fair test.
+Full level (measured, not tuned): lambda1 = 2.25 (a = 0.54, 1.05, 2.07:
+run-out / a = 1.76, 2.17, 2.30), just above the band, and the run-out
+stays linear up to a = 4 (run-out / a = 2.34 at a = 3.07, 2.38 at 4.07,
+2.12 at 6.1), so the a^2/3 fit gives lambda2 = 3.76 against 1.9-2.3. What
+the reference file says exactly: the band's top, 2.2, is the mu(I)
+continuum of LSP 2011, not an experiment; the experiments give 1.2 (sand)
+and 1.8 (glass beads), the file's envelope at a = 2 is a run-out of
+2.4-3.6 (fedem: 4.76), the transition a0 is 1.8-3.0, and the same
+continuum has 3.9 a^0.7 above it, where fedem lies too (3.8). So these
+round discs collapse like the continuum, about 25-30 % further than the
+quasi-2-D experiments in both regimes. Candidate causes, none adopted:
+the friction of the channel's side walls, which a 2-D DEM lacks; grains
+rounder than sand; the front counting lone rolling discs within one
+diameter of the deposit. Raising mu_r or the floor roughness until the
+band is met would be fitting the answer. The file itself rates its
+coefficients as secondary and partly inconsistent.
 "stopped" also requires the deposit to end at least L0 short of the far
 wall of the box (floor length L0 (3 + 6 a)). It ends with a PNG of the
 deposits and of run-out against a with the reference bands.
