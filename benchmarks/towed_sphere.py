@@ -4,7 +4,7 @@ A sphere of d = 1 mm is towed down the axis of a water-filled cylinder
 (axisymmetric, radius 10 d) at U = 0.01 m/s (Re = 10) with the penalty
 forcing of fedem.coupling, dt = h / (8 U) (8 steps per cell crossed),
 over 8 d. Reported: the relative peak-to-peak oscillation of the drag
-over the last 2 d of travel (how much the force jitters as the
+over the last 2 d of travel about a fitted line (how much the force jitters as the
 projected body crosses cells: the figure the issue asks for, "over one
 cell of travel" is inside this window), the mean drag against the
 Clift-Grace-Weber drag curve (C_D(10) = 4.26, unbounded; the Di Felice wall
@@ -77,13 +77,17 @@ def tow(cells: int, comm=MPI.COMM_WORLD) -> dict:
     tail = np.array(drag[-last:])
     vt = np.array(vol[-last:])
     mean = float(tail.mean())
+    # the drag still creeps towards its steady value: take the jitter about a line
+    k = np.arange(len(tail))
+    jitter = tail - np.polyval(np.polyfit(k, tail, 1), k)
     re = RHO * U * D / MU
     cd = case.drag_cgw(re)
     f_ref = 0.5 * RHO * U**2 * math.pi * D**2 / 4 * cd
     cells_global = domain.mesh.topology.index_map(2).size_global
     return {"cells_per_d": cells, "cells": cells_global, "steps": n, "wall_s": wall,
             "drag_mean": mean, "drag_ref_unbounded": f_ref,
-            "oscillation": float((tail.max() - tail.min()) / abs(mean)),
+            "oscillation": float((jitter.max() - jitter.min()) / abs(mean)),
+            "trend": float((tail[-1] - tail[0]) / abs(mean)),
             "volume_swing": float((vt.max() - vt.min()) / vt.mean()),
             "projection_s": proj.timings.get("total_s", 0.0) * n}
 
@@ -95,7 +99,7 @@ def main(argv=None) -> dict:
         for r in rows:
             print(f"{r['cells_per_d']} cells/d, {r['cells']} cells: drag {r['drag_mean']:.4g} N "
                   f"(drag curve, unbounded {r['drag_ref_unbounded']:.4g} N), oscillation "
-                  f"{r['oscillation']:.2e}, volume swing {r['volume_swing']:.1e}, "
+                  f"{r['oscillation']:.2e} (trend {r['trend']:.1e}), volume swing {r['volume_swing']:.1e}, "
                   f"{r['wall_s']:.1f} s")
     worst = max(r["oscillation"] for r in rows)
     return report("towed_sphere", {

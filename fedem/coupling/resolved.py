@@ -164,8 +164,13 @@ class ResolvedCoupling:
             g = dem.gravity
             a = (F + self.mass[:, None] * g + self.m_v[:, None] * self._accel) / mt[:, None]
             dem.force_ext[:] = self.mass[:, None] * (a - g)
-            # the rotation likewise, with the mean principal moment (exact for spheres)
-            i, i_v = self.inertia.mean(axis=1), self.I_v.mean(axis=1)
+            # the rotation likewise: about z in 2-D (a unit-depth disc's in-plane
+            # moments are ~1/r^2 larger and meaningless), else with the mean
+            # principal moment (exact for spheres)
+            if dem.planar:
+                i, i_v = self.inertia[:, 2], self.I_v[:, 2]
+            else:
+                i, i_v = self.inertia.mean(axis=1), self.I_v.mean(axis=1)
             dem.torque_ext[:] = (i / (i + i_v))[:, None] * (T + i_v[:, None] * self._alpha)
         else:
             dem.force_ext[:] = F

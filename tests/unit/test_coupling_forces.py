@@ -107,8 +107,10 @@ def test_neutrally_buoyant_sphere_stays_at_rest():
 
 def test_penalty_drives_fluid_to_rigid_motion():
     """A disc held at v = (0.1, 0) m/s, omega = 2 rad/s in a viscous fluid: after
-    a few steps the fluid in fully covered cells moves rigidly with it, and
-    the penalty force per unit depth opposes the motion."""
+    a few steps the predictor velocity the penalty acts on (IPCS u*) moves
+    rigidly with it in fully covered cells, and the force per unit depth
+    opposes the motion. (The end-of-step u differs from it by the pressure
+    correction, which is not forced.)"""
     dom = domain(2, False, n=12)
     clumps = body(2, False, v=[[0.1, 0.0, 0.0]], omega=[[0.0, 0.0, 2.0]])
     proj = Projection(dom, clumps)
@@ -120,11 +122,11 @@ def test_penalty_drives_fluid_to_rigid_motion():
         f.step()
         F, T = forces.compute()
     x = f.V.tabulate_dof_coordinates()[:, :2]
-    u = f.u.x.array.reshape(-1, 2)
+    u = f.u_penalised.x.array.reshape(-1, 2)
     r = x - 0.5
     inside = np.hypot(r[:, 0], r[:, 1]) < 0.6 * R
     rigid = np.stack([0.1 - 2.0 * r[:, 1], 2.0 * r[:, 0]], axis=1)
     err = np.abs(u[inside] - rigid[inside]).max()
     print(f"largest deviation from the rigid motion inside: {err:.2e} m/s; F {F[0]}, T {T[0]}")
-    assert err < 0.02 * 0.1
+    assert err < 1e-4 * 0.1  # covered cells: chi / tau ~ 1e3 / (0.1 dt) against rho a0 / dt
     assert F[0, 0] < 0.0 and T[0, 2] < 0.0
