@@ -34,13 +34,13 @@ top (the tutorial's open atmosphere), the energy-stable inertia of
 fedem.fluid.coupled. Tried first, quick level: the tutorial's no-slip walls
 with the default BDF2 inertia diverge at t = 0.160 s (open or closed top), just
 after the front reaches the obstacle (t = 0.133 s); free slip + BDF2 at
-t = 0.152 s; the energy-stable inertia lasts longest: no-slip t = 0.265 s,
-free slip t = 0.37 s (0.40 s before fedem.vof.two_phase's wave-speed dt
-limit; at 2x it passes t = 0.39 s). None reaches t = 1 s yet: after the impact an air-side
-velocity next to the water (over the obstacle's corner first) grows by a
-constant factor (~1.7) per step whatever dt, the CFL rule shrinks dt to
-dt_min and the solver stops ("flow unstable ... max CFL"). So the figures to
-compare are the front until it reaches the obstacle and the arrival time;
+t = 0.152 s; the energy-stable inertia lasts longest. Without backflow
+stabilisation on the open top it stopped at t = 0.37 s: air flowing in at the
+top gained kinetic energy through the convection's boundary term and grew by
+a fixed factor per step however small dt. With fedem.fluid.coupled's backflow
+term (on by default) the quick level runs to t = 1 s (1472 steps; water leaves
+only as splashes over the top, the volume balance closes to 1e-13); BDF2 +
+free slip still stops, at t = 0.105 s with gravity_form="interface".
 `stable` and `message` say where a run stopped.
 """
 

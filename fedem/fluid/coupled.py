@@ -36,7 +36,20 @@ need a block preconditioner (not built yet).
 Boundary conditions: NoSlip, FreeSlip on axis-aligned planes (normal
 component fixed), Outlet and OpenTop as the natural traction
 sigma n = -p_bc n (so an open top is at ambient pressure, for inflow and
-outflow alike). Axisymmetric mode as in IPCS (r-weighted forms, hoop terms).
+outflow alike). Backflow: with v = u the convection term leaves
+(rho/2) (u.n) |u|^2 on open boundaries, an energy source where air flows
+in (u.n < 0); unchecked it grew an air velocity at the open top of the
+obstacle dam break by a fixed factor per step however small dt (t = 0.41 s).
+``backflow`` = beta adds -beta rho min(u.n, 0) u.v there (Bazilevs et al.
+2009; Moghadam et al. 2011); beta = 1/2 cancels the inflow's kinetic energy
+exactly and leaves outflow untouched (the obstacle case then runs to t = 1 s).
+
+Gravity: rho g in the volume, or with ``gravity_potential`` = (phi, rho_ref)
+as the interfacial force (rho - rho_ref) grad phi on the reduced pressure
+(fedem.vof.potential): a level surface through cells is then at rest
+exactly, where rho g of a DG0 density is not a gradient of any P1 pressure.
+
+Axisymmetric mode as in IPCS (r-weighted forms, hoop terms).
 Without open boundaries one pressure dof is pinned and p shifted so that its
 minimum is 0.
 """
@@ -69,7 +82,12 @@ class CoupledNS:
     rho_n: a Function holding the previous step's density: switches to the
     energy-stable BDF1 inertia for variable density (see the module docstring);
     grad_div: c of the grad-div term c rho h^2/dt (div u, div v) (0 = off);
-    penalty: implicit forcing with ``term(u, v, rho, dt, mu)`` (as in IPCS), acting on u.
+    penalty: implicit forcing with ``term(u, v, rho, dt, mu)`` (as in IPCS), acting on u;
+    gravity_potential: (phi, rho_ref), a P1 Function phi (m^2/s^2) equal to g.x on
+    the interface and rho_ref (kg/m^3, the light phase): gravity enters as the force
+    (rho - rho_ref) grad phi and the unknown is the reduced pressure
+    P = p - rho_ref g.x - (rho - rho_ref)(g.x - phi) (``p_reduced``; ``p`` stays the
+    physical pressure), see fedem.vof.potential.
     Exposes the same state and step interface as IPCS (u, p, t, step, next_dt, cfl).
     """
 
@@ -80,7 +98,6 @@ class CoupledNS:
     _cell_data = IPCS._cell_data
     div = IPCS.div
     strain_inner = IPCS.strain_inner
-    hydrostatic_pressure = IPCS.hydrostatic_pressure
     _assemble_rhs = IPCS._assemble_rhs
     _solve = IPCS._solve
     flux = IPCS.flux
@@ -91,8 +108,11 @@ class CoupledNS:
 
     def __init__(self, domain, conditions, *, rho=1.0, mu=1e-3, gravity=None,
                  time_stepping: TimeStepping | None = None, petsc=None, degree=2,
-                 rho_n=None, grad_div: float = 0.0, penalty=None):
+                 rho_n=None, grad_div: float = 0.0, penalty=None, gravity_potential=None,
+                 backflow: float = 0.5):
         msh = domain.mesh
+        self.backflow = float(backflow)
+        self.potential = gravity_potential  # (phi, rho_ref): gravity as an interfacial force
         self.penalty = penalty
         self.domain, self.msh, self.comm = domain, msh, msh.comm
         gdim = msh.geometry.dim
@@ -219,24 +239,51 @@ class CoupledNS:
                        + 0.5 * rho * (ufl.dot(ufl.grad(u) * self.u_n, v)
                                       - ufl.dot(ufl.grad(v) * self.u_n, u)))
         hc = ufl.CellDiameter(self.msh)
+        x = ufl.SpatialCoordinate(self.msh)
+        gx = ufl.dot(self.g, x)
+        if self.potential is None:
+            body = rho * self.g
+        else:
+            phi, rho_ref = self.potential
+            body = (rho - rho_ref) * ufl.grad(phi)
         F = (inertia
              + self.grad_div * rho * hc**2 / dt * self.div(u) * self.div(v)
              + mu * self.strain_inner(u, v)
              - p * self.div(v) - q * self.div(u)
-             - rho * ufl.dot(self.g, v)) * wr * dx
+             - ufl.dot(body, v)) * wr * dx
         if self.penalty is not None:
             F += self.penalty.term(u, v, rho, dt, mu) * wr * dx
         ds = self.built.ds
-        if self.rho_n is not None:
-            for tid, _ in self.open:  # the boundary part of the skew form
+        u_adv = self.u_n if self.rho_n is not None else u_e
+        for tid, _ in self.open:
+            if self.rho_n is not None:  # the boundary part of the skew form
                 F += 0.5 * rho * ufl.dot(self.u_n, n) * ufl.dot(u, v) * wr * ds(tid)
+            # backflow: the convection lets inflow bring rho (u.n)|u|^2/2 of kinetic energy
+            # in through a traction boundary; cancel it where u.n < 0 (see the docstring)
+            if self.backflow:
+                un_in = 0.5 * (ufl.dot(u_adv, n) - abs(ufl.dot(u_adv, n)))
+                F -= self.backflow * rho * un_in * ufl.dot(u, v) * wr * ds(tid)
         for tid, p_bc in self.open:
-            if p_bc != 0.0:
+            if self.potential is not None:  # the reduced pressure of p = p_bc
+                P_bc = p_bc - rho_ref * gx - (rho - rho_ref) * (gx - phi)
+                F += P_bc * ufl.dot(v, n) * wr * ds(tid)
+            elif p_bc != 0.0:
                 F += p_bc * ufl.dot(v, n) * wr * ds(tid)  # traction -p_bc n
         self.a_form, self.L_form = dfx.form(ufl.lhs(F)), dfx.form(ufl.rhs(F))
         # the hydrostatic initial pressure of IPCS.hydrostatic_pressure
         qq = ufl.TestFunction(self.Q)
-        self.L_hydro = dfx.form(ufl.inner(self.g, ufl.grad(qq)) * wr * dx)
+        self.L_hydro = dfx.form(ufl.inner(body / rho, ufl.grad(qq)) * wr * dx)
+        if self.potential is not None:
+            # p at the P1 dofs: rho - rho_ref as the lumped L2 projection (vertex average)
+            self.p_reduced = fem.Function(self.Q, name="p_reduced")
+            self._phi_q, self._gx_q = fem.Function(self.Q), fem.Function(self.Q)
+            g = self.g.value.copy()
+            self._gx_q.interpolate(lambda y: np.einsum("i,ij->j", g, y[: len(g)]))
+            self._lump = dfx.form(qq * wr * dx)
+            self._rho_lump = dfx.form((rho - rho_ref) * qq * wr * dx)
+            self._mass = dfx.fem_petsc.create_vector(self._lump)
+            self._rho_v = dfx.fem_petsc.create_vector(self._lump)
+            self._assemble_vector(self._mass, self._lump)
 
     def _solver(self, petsc):
         CoupledNS._count += 1
@@ -263,6 +310,53 @@ class CoupledNS:
         self.w.x.scatter_forward()
         self.u.x.array[:] = self.w.x.array[self._vmap]
         self.p.x.array[:] = self.w.x.array[self._qmap]
+        if self.potential is not None:
+            self._physical_pressure()
         if self.closed:
             self.p.x.array[:] -= diagnostics.global_min(self.comm, [self.p.x.array.min()])[0]
         return self._finish_step(dt, t0, {})
+
+    def _assemble_vector(self, b, L):
+        with b.localForm() as loc:
+            loc.set(0)
+        dfx.fem_petsc.assemble_vector(b, L)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD_VALUES, mode=PETSc.ScatterMode.REVERSE)
+        b.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+
+    def _physical_pressure(self) -> None:
+        """self.p holds the reduced P: keep it as p_reduced and set p = P + rho_ref g.x
+        + (rho - rho_ref)(g.x - phi) at the P1 dofs, rho - rho_ref vertex-averaged
+        (exact away from the interface cells, where rho is one phase)."""
+        phi, _ = self.potential
+        self.p_reduced.x.array[:] = self.p.x.array
+        self._phi_q.interpolate(phi)
+        self._assemble_vector(self._rho_v, self._rho_lump)
+        with self._rho_v.localForm() as r, self._mass.localForm() as m:
+            rbar = r.array / m.array
+        gx = self._gx_q.x.array
+        self.p.x.array[:] += gx * self._rho_ref() + rbar * (gx - self._phi_q.x.array)
+
+    def _rho_ref(self) -> float:
+        return float(self.potential[1])
+
+    def hydrostatic_pressure(self, p_ref: float = 0.0) -> None:
+        """p (Pa) at rest for the current density: (grad p / rho, grad q) = (f / rho,
+        grad q) with f the body force (rho g, or (rho - rho_ref) grad phi for the
+        reduced pressure), p = p_bc on open boundaries; closed domains: min p = p_ref."""
+        if self.potential is None:
+            return IPCS.hydrostatic_pressure(self, p_ref)
+        # the reduced pressure's boundary values from p = p_bc, then p from P
+        self.p.x.array[:] = 0.0
+        self._physical_pressure()
+        offset = self.p.x.array.copy()  # p - P for P = 0
+        target = self.p_target.x.array.copy()
+        self.p_target.x.array[self.p_dofs] = target[self.p_dofs] - offset[self.p_dofs]
+        try:
+            IPCS.hydrostatic_pressure(self, p_ref)
+        finally:
+            self.p_target.x.array[:] = target
+        self._physical_pressure()
+        if self.closed:
+            shift = p_ref - diagnostics.global_min(self.comm, [self.p.x.array.min()])[0]
+            self.p.x.array[:] += shift
+        self.p_n.x.array[:] = self.p.x.array

@@ -50,6 +50,16 @@ def cell_fractions(faces: Faces, inside: Callable, n: int = 8, chunk: int = 2000
     return out
 
 
+def level_fractions(faces: Faces, level: float, up=None) -> np.ndarray:
+    """Exact water fraction (nc,) of each local cell below a level surface at height
+    `level` (m) along the unit vector `up` (default the last axis): the still-water
+    state of a mesh that does not conform to the level. 2-D and 3-D."""
+    from .potential import fraction_below
+
+    e = np.eye(faces.gdim)[-1] if up is None else np.asarray(up, dtype=float)
+    return fraction_below(faces.vertices @ e, level)
+
+
 def l1_error(faces: Faces, alpha: np.ndarray, exact: np.ndarray) -> float:
     """E1 = sum over owned cells of V_c |alpha_c - exact_c|, all ranks (m^2 in 2-D)."""
     no = faces.n_owned

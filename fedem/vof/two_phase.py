@@ -9,9 +9,26 @@ A step t^n -> t^n+1 (the vof -> fluid part of DESIGN.md's step):
    advect alpha^n -> alpha^n+1 (SSP-RK3 sub-steps, THINC sharpening);
 3. rho^n+1 = rho_a + (rho_w - rho_a) alpha, mu^n+1 likewise (or harmonic),
    cell-wise (DG0), from alpha clipped to [0, 1] (the scheme keeps alpha in
-   bounds; the clip only guards the material law against round-off);
+   bounds; the clip only guards the material law against round-off) and, with
+   gravity_form="interface", the interface potential phi of alpha^n+1;
 4. the fluid step with those fields: by default the monolithic Taylor-Hood
-   solver (fedem.fluid.coupled, BDF2) with grad-div c = 0.1.
+   solver (fedem.fluid.coupled, BDF2) with grad-div c = 0.1 and backflow
+   stabilisation on open boundaries.
+
+Gravity (``gravity_form``): "volume" (default) is rho g with the DG0 rho. A
+level surface that cuts cells is then not at rest: rho g is not the gradient
+of any continuous P1 pressure, and still water (h = 0.04, level through
+cells) accelerates at ~g in the interface cells from the first step and blows
+up at t = 0.13 s, at any CFL or grad-div. "interface" puts gravity on the
+interface (fedem.vof.potential) and keeps that water at rest (2e-9 m/s after
+2 s; 4e-12 with the level on facets); use it for reservoirs on meshes that do
+not hold the still-water level. It is not the default because it is less
+robust in violent flow: the a/h = 8 dam break of benchmarks/vof_stability.py
+blows up at T = 1.1-1.3 with it (air next to the thin residual water left
+where the column stood, alpha ~ 1e-3-1e-2; the fitting weight gamma 10-1000,
+PLIC normals and closest-point targets changed only when). At a/h = 12 it ran
+through, its front ~1 % further ahead (error 10.9 % against 9.8 %, with the
+first, vertical-cut version of the potential).
 
 The initial pressure is the discrete hydrostatic state of the initial density,
 so water at rest starts in balance.
@@ -44,6 +61,7 @@ from ..fluid.ipcs import IPCS, TimeStepping
 from . import fluxes
 from .advection import DEFAULT_SHARPENING, Advection
 from .conservative import ConservativeFluxes
+from .potential import InterfacePotential
 from .sharpening import THINC
 
 
@@ -106,7 +124,9 @@ class TwoPhase:
     grad_div (c of c rho h^2/dt (div u, div v)) for the coupled solver;
     petsc: linear-solver option overrides; penalty: the implicit body forcing
     of fedem.coupling (fedem.coupling.Penalty), handed to the fluid solver: the
-    VOF is then advected with the penalised velocity.
+    VOF is then advected with the penalised velocity; gravity_form: "volume"
+    (rho g) or "interface" (the interfacial force on a reduced pressure, coupled
+    solver only; see the module docstring).
     """
 
     def __init__(self, domain, conditions, *, gravity, phases: Phases = DEFAULT_PHASES,
@@ -114,7 +134,7 @@ class TwoPhase:
                  sharpening: THINC | None = DEFAULT_SHARPENING, vof_cfl: float = 0.5,
                  alpha_inflow: dict | None = None, pressure: str = "variable",
                  solver: str = "coupled", inertia: str = "bdf2", grad_div: float = 0.1,
-                 petsc=None, penalty=None):
+                 petsc=None, penalty=None, gravity_form: str = "volume"):
         if domain.axisymmetric:
             raise NotImplementedError("two-phase flow: the VOF has no axisymmetric "
                                       "(r-weighted) fluxes yet")
@@ -127,11 +147,18 @@ class TwoPhase:
         self.rho_n = fem.Function(V0)  # rho of the previous step (energy-stable inertia)
         self.mu = fem.Function(V0, name="mu")
         self._update_materials()
+        if gravity_form not in ("interface", "volume"):
+            raise ValueError(f"gravity_form must be 'interface' or 'volume', got {gravity_form!r}")
+        self.potential = None
+        if gravity_form == "interface" and solver == "coupled":
+            self.potential = InterfacePotential(domain, self.vof.faces, gravity)
         if solver == "coupled":
             self.fluid = CoupledNS(domain, conditions, rho=self.rho, mu=self.mu,
                                    gravity=gravity, time_stepping=time_stepping, petsc=petsc,
                                    rho_n=self.rho_n if inertia == "energy" else None,
-                                   grad_div=grad_div, penalty=penalty)
+                                   grad_div=grad_div, penalty=penalty,
+                                   gravity_potential=None if self.potential is None else
+                                   (self.potential.phi, phases.rho_air))
         elif solver == "ipcs":
             rho_min = phases.rho_air if pressure == "constant" else None
             self.fluid = IPCS(domain, conditions, rho=self.rho, mu=self.mu, rho_min=rho_min,
@@ -164,6 +191,8 @@ class TwoPhase:
         a = np.clip(self.vof.alpha.x.array, 0.0, 1.0)
         self.rho.x.array[:] = self.phases.density(a)
         self.mu.x.array[:] = self.phases.viscosity_of(a)
+        if getattr(self, "potential", None) is not None:
+            self.potential.update(self.vof.cell_values())
 
     def set_initial(self, alpha_cells: np.ndarray, u0=None, hydrostatic: bool = True) -> None:
         """alpha per local cell (owned first, as Faces orders them), optional initial
