@@ -42,7 +42,11 @@ in (u.n < 0); unchecked it grew an air velocity at the open top of the
 obstacle dam break by a fixed factor per step however small dt (t = 0.41 s).
 ``backflow`` = beta adds -beta rho min(u.n, 0) u.v there (Bazilevs et al.
 2009; Moghadam et al. 2011); beta = 1/2 cancels the inflow's kinetic energy
-exactly and leaves outflow untouched (the obstacle case then runs to t = 1 s).
+exactly and leaves outflow untouched, the energy balance of the total-pressure
+inflow condition that fluid.OpenTop states (p + rho |u|^2/2 = p_bc where fluid
+enters). With the energy-stable inertia the kinetic energy then cannot grow
+through open boundaries (tests/unit/test_coupled_ns.py; without the term a
+shear flow through them blows up), and the obstacle case runs to t = 1 s.
 
 Gravity: rho g in the volume, or with ``gravity_potential`` = (phi, rho_ref)
 as the interfacial force (rho - rho_ref) grad phi on the reduced pressure

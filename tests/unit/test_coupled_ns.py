@@ -5,6 +5,7 @@ and carries the piecewise-linear hydrostatic pressure exactly."""
 
 import numpy as np
 import pytest
+import ufl
 from dolfinx import fem
 
 from fedem import _dolfinx as dfx
@@ -44,3 +45,39 @@ def test_unsupported_conditions_are_named():
     dom = mesh.tank((1.0, H), 0.2)
     with pytest.raises(NotImplementedError, match="VelocityInlet on 'left'"):
         CoupledNS(dom, [fluid.VelocityInlet(tag="left", value=(1.0, 0.0))])
+
+
+def test_backflow_term_makes_open_boundaries_energy_stable():
+    """Energy theorem of the energy-stable inertia with backflow beta = 1/2: with
+    p_bc = 0 on the open boundaries and no body force, the kinetic energy
+    int rho |u|^2 / 2 cannot grow, whatever flows in (here the shear flow
+    u = (0, -0.3 - sin 2 pi x), entering through the open top and the outlet).
+    Without the term (beta = 0) the same flow blows up within 20 steps."""
+    from fedem.fluid.ipcs import SolverDivergedError
+
+    dom = mesh.tank((1.0, 1.0), 0.1)
+    V0 = dfx.function_space(dom.mesh, "DG", 0)
+    rho = fem.Function(V0)
+    rho.x.array[:] = 1000.0
+    conds = [fluid.FreeSlip(tag="left"), fluid.FreeSlip(tag="right"),
+             fluid.OpenTop(tag="top"), fluid.Outlet(tag="bottom")]
+
+    def solver(beta):
+        s = CoupledNS(dom, conds, rho=rho, mu=1e-6, rho_n=rho, backflow=beta,
+                      time_stepping=fluid.TimeStepping(dt=0.02))
+        s.set_initial(lambda x: np.stack([0.0 * x[0], -0.3 - np.sin(2 * np.pi * x[0])]))
+        return s
+
+    with pytest.raises(SolverDivergedError, match="flow unstable"):
+        s = solver(0.0)
+        for _ in range(20):
+            s.step()
+    s = solver(0.5)
+    ke = dfx.form(0.5 * rho * ufl.dot(s.u, s.u) * ufl.dx)
+    E = [fem.assemble_scalar(ke)]
+    for _ in range(20):
+        s.step()
+        E.append(fem.assemble_scalar(ke))
+    E = np.array(E)
+    print("kinetic energy", E[0], "->", E[-1])
+    assert np.all(np.diff(E) <= 1e-12 * E[0])
