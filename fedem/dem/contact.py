@@ -152,31 +152,34 @@ def hertz_mindlin_s(delta, vn, vt0, vt1, vt2, n0, n1, n2, s0, s1, s2, R_star, m_
     gt = -2.0 * SQRT_5_6 * beta * math.sqrt(kt * m_star)
     fn = kn * delta - gn * vn
     # turn the spring into the current tangent plane, keeping its length
-    old2 = s0 * s0 + s1 * s1 + s2 * s2
-    if old2 > 0.0:
+    old = math.sqrt(s0 ** 2 + s1 ** 2 + s2 ** 2)
+    if old > 0.0:
         sn = s0 * n0 + s1 * n1 + s2 * n2
         s0 -= sn * n0
         s1 -= sn * n1
         s2 -= sn * n2
-        new2 = s0 * s0 + s1 * s1 + s2 * s2
-        if new2 > 0.0:
-            scale = math.sqrt(old2 / new2)  # one root instead of two
-            s0 *= scale
-            s1 *= scale
-            s2 *= scale
+        new = math.sqrt(s0 ** 2 + s1 ** 2 + s2 ** 2)
+        if new > 0.0:
+            s0 *= old / new
+            s1 *= old / new
+            s2 *= old / new
     s0 += vt0 * dt
     s1 += vt1 * dt
     s2 += vt2 * dt
-    ss = s0 * s0 + s1 * s1 + s2 * s2
+    smag = math.sqrt(s0 ** 2 + s1 ** 2 + s2 ** 2)
+    f_spring = kt * smag
     f_limit = mu * abs(fn)
-    if kt * kt * ss > f_limit * f_limit:  # |k_t xi| > mu |F_n|, squared: no root if sticking
-        r = f_limit / (kt * math.sqrt(ss))
-        s0 *= r  # xi = -F_t / k_t
-        s1 *= r
-        s2 *= r
-        ft0 = -kt * s0
-        ft1 = -kt * s1
-        ft2 = -kt * s2
+    if f_spring > f_limit:
+        if smag > 0.0:
+            r = f_limit / f_spring
+            ft0 = -kt * s0 * r
+            ft1 = -kt * s1 * r
+            ft2 = -kt * s2 * r
+            s0 = -ft0 / kt
+            s1 = -ft1 / kt
+            s2 = -ft2 / kt
+        else:
+            ft0 = ft1 = ft2 = 0.0
     else:
         ft0 = -kt * s0 - gt * vt0
         ft1 = -kt * s1 - gt * vt1
