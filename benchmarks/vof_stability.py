@@ -39,6 +39,8 @@ SCHEMES = {  # name: (TwoPhase keywords, wall condition)
     "coupled bdf2 no grad-div, slip": ({"grad_div": 0.0}, fluid.FreeSlip),
     "coupled bdf2 grad-div 0.1, no-slip": ({}, fluid.NoSlip),
     "coupled energy grad-div 0.1, no-slip": ({"inertia": "energy"}, fluid.NoSlip),
+    # gravity on the interface (fedem.vof.potential): exact still water, less robust here
+    "coupled bdf2, interface gravity, slip": ({"gravity_form": "interface"}, fluid.FreeSlip),
     "ipcs variable pressure, slip": ({"solver": "ipcs", "pressure": "variable"},
                                      fluid.FreeSlip),
 }

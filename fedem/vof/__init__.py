@@ -12,6 +12,9 @@
   velocity made divergence-free cell by cell.
 - :class:`TwoPhase` (two_phase.py): water and air, the VOF on the monolithic
   variable-density Navier-Stokes solver, one coupled step.
+- :class:`InterfacePotential` (potential.py): the gravity potential of the
+  free surface, for gravity as an interfacial force on a reduced pressure
+  (still water at rest on meshes that do not hold its level).
 
 This package never imports numba or fedem.dem (STYLE.md rule 4).
 """
@@ -20,8 +23,10 @@ from . import faces, fluxes, measures
 from .advection import Advection, Counters
 from .conservative import ConservativeFluxes
 from .faces import Faces, GhostError, P1Average
+from .potential import InterfacePotential
 from .sharpening import THINC
 from .two_phase import Phases, TwoPhase
 
 __all__ = ["Advection", "Counters", "THINC", "Faces", "P1Average", "GhostError", "faces",
-           "fluxes", "measures", "ConservativeFluxes", "TwoPhase", "Phases"]
+           "fluxes", "measures", "ConservativeFluxes", "TwoPhase", "Phases",
+           "InterfacePotential"]
