@@ -44,11 +44,20 @@ def report(name: str, row: dict) -> dict:
     if MPI.COMM_WORLD.rank == 0:
         RESULTS.mkdir(parents=True, exist_ok=True)
         path = RESULTS / f"{name}.csv"
-        new = not path.exists()
         flat = {k: (json.dumps(v) if isinstance(v, (dict, list)) else v) for k, v in row.items()}
+        rows = list(csv.DictReader(open(path, newline=""))) if path.exists() else []
+        header = list(rows[0].keys()) if rows else []
+        if rows and not set(flat) <= set(header):
+            # a row with new columns: rewrite the file under the union of the headers,
+            # so no value lands under another column's name
+            header += [k for k in flat if k not in header]
+            with open(path, "w", newline="") as f:
+                w = csv.DictWriter(f, fieldnames=header)
+                w.writeheader()
+                w.writerows(rows)
         with open(path, "a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(flat), extrasaction="ignore")
-            if new:
+            w = csv.DictWriter(f, fieldnames=header or list(flat), extrasaction="ignore")
+            if not header:
                 w.writeheader()
             w.writerow(flat)
         print(json.dumps(row), flush=True)
