@@ -10,10 +10,10 @@ dt is the flow's (CFL rule) and at most what keeps each body's travel in a
 step, |v| dt + |a| dt^2/2, below ``body_cfl`` h_min (a from the held force
 and gravity, which also bounds the first step out of rest); the
 DEM sub-steps are dt / m with m the smallest count that keeps them under
-the DEM's critical step (dem.dt_safety x Rayleigh), or m = 1 in free flight:
-when the DEM's Verlet lists hold no sphere pair and no wall candidate and
-no sphere can travel half the skin within dt, no contact can start, and one
-velocity-Verlet step under the held force is as exact as many.
+the DEM's critical step (dem.dt_safety x Rayleigh), or m = 1 in free flight
+(fedem.dem.DEM.free_flight: empty Verlet lists that stay valid over the
+step's reach, so no contact can start, and one velocity-Verlet step under
+the held force is as exact as many).
 
 Light bodies (virtual mass, Schwarz, Kempe & Froehlich 2015): the explicit
 exchange above makes the body respond to the force of the previous step;
@@ -139,15 +139,14 @@ class ResolvedCoupling:
         return dt
 
     def _free_flight(self, dt: float) -> bool:
-        """No contact can start within dt (see the module docstring)."""
+        """No contact can start within dt (DEM.free_flight with each sphere's reach
+        under the held force, gravity and spin)."""
         dem, c = self.dem, self.dem.clumps
-        if len(dem._pair_i) or len(dem._wc_face):
-            return False
         a = np.linalg.norm(self.forces.force / self.mass[:, None] + dem.gravity, axis=1)
         arm = np.linalg.norm(c.offset, axis=1).max() if c.n_spheres else 0.0
         reach = (np.linalg.norm(c.v, axis=1) + 0.5 * a * dt
                  + np.linalg.norm(c.omega, axis=1) * arm).max() * dt
-        return reach < 0.25 * dem.skin
+        return dem.free_flight(float(reach))
 
     def _dem(self, dt: float) -> int:
         """Advance the DEM by dt with the held hydrodynamic force; returns m."""

@@ -236,6 +236,23 @@ class DEM:
         self._rebuild()
         self._forces(0.0)
 
+    def free_flight(self, reach: float) -> bool:
+        """True when no contact can start while no sphere moves more than `reach` (m):
+        the Verlet lists hold no sphere pair and no wall candidate and stay valid
+        (displacement since their build + reach below half the skin), so one step
+        of any length under a held force is as exact as many short ones. When the
+        displacement so far would invalidate them the lists are rebuilt first (with
+        no contact in them nothing else changes). False with moving walls."""
+        if self.wall_motion or not reach < 0.25 * self.skin:
+            return False
+        if len(self._pair_i) or len(self._wc_face):
+            return False
+        moved = math.sqrt(float(self._disp2.max())) if len(self._disp2) else 0.0
+        if moved + reach >= 0.5 * self.skin:
+            self.refresh()
+            return not (len(self._pair_i) or len(self._wc_face))
+        return True
+
     # ------------------------------------------------------------------ stepping
     def _sample_motion(self, t):
         """Velocities and angular velocities (n, G, 3) of the wall motions at times t (n,) s."""
