@@ -72,20 +72,20 @@ class HydroForces:
         self.nc = proj.clumps.n_clumps
         rho, beta = fluid.rho, penalty.beta
         f = penalty.density(fluid.u_penalised, rho, fluid.dt_c, fluid.mu)
-        mu = rho * beta * fluid.u
+        q = rho * beta * fluid.u  # momentum density of the enclosed fluid
         m = rho * beta
         x = ufl.SpatialCoordinate(msh)
         r = x - penalty.centre
-        comps = [f[i] for i in range(g)] + [mu[i] for i in range(g)] + [m]
+        comps = [f[i] for i in range(g)] + [q[i] for i in range(g)] + [m]
         if self.axisymmetric:
             self._n_rot = 0
         elif g == 2:
             self._n_rot = 1
-            comps += [r[0] * f[1] - r[1] * f[0], r[0] * mu[1] - r[1] * mu[0],
+            comps += [r[0] * f[1] - r[1] * f[0], r[0] * q[1] - r[1] * q[0],
                       m * r[0], m * r[1]]
         else:
             self._n_rot = 3
-            rf, rm = ufl.cross(r, f), ufl.cross(r, mu)
+            rf, rm = ufl.cross(r, f), ufl.cross(r, q)
             comps += [rf[i] for i in range(3)] + [rm[i] for i in range(3)] + \
                      [m * r[i] for i in range(3)]
         self.n_comp = len(comps)
@@ -94,11 +94,8 @@ class HydroForces:
         self._form = dfx.form(ufl.inner(ufl.as_vector(comps), w) * fluid.wr * ufl.dx)
         self._vec = fem.Function(W)
         self._block = dfx.cell_dofs(W)[:proj.n_owned, 0]
-        self.force = np.zeros((self.nc, 3))
-        self.torque = np.zeros((self.nc, 3))
         self.penalty_force = np.zeros((self.nc, 3))
         self.inertia_force = np.zeros((self.nc, 3))
-        self.buoyancy = np.zeros((self.nc, 3))
         _, mom, ang, _, first, mass = self._integrals()
         self._history = [(mom, ang), (mom, ang)]  # (P, L) at steps n and n-1
         self.buoyancy, g_torque = self._weight(first, mass)
