@@ -99,8 +99,8 @@ def main(argv=None) -> dict:
         for r in rows:
             print(f"{r['cells_per_d']} cells/d, {r['cells']} cells: drag {r['drag_mean']:.4g} N "
                   f"(drag curve, unbounded {r['drag_ref_unbounded']:.4g} N), oscillation "
-                  f"{r['oscillation']:.2e} (trend {r['trend']:.1e}), volume swing {r['volume_swing']:.1e}, "
-                  f"{r['wall_s']:.1f} s")
+                  f"{r['oscillation']:.2e} (trend {r['trend']:.1e}), volume swing "
+                  f"{r['volume_swing']:.1e}, {r['wall_s']:.1f} s")
     worst = max(r["oscillation"] for r in rows)
     return report("towed_sphere", {
         "case": "towed_sphere", "level": a.level,

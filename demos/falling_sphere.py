@@ -24,7 +24,8 @@ the DEM sphere moved by the hydrodynamic force of fedem.coupling.forces
 (penalty reaction + enclosed-fluid inertia + buoyancy), one coupled step
 at a time (fedem.coupling.resolved). The mesh is graded: h = d / N within
 1.5 d of the axis, 6 h outside.
-Run: python demos/falling_sphere.py --level quick|full [--case seed|stokes] [--cells N]
+Run: python demos/falling_sphere.py --level quick|full [--case seed|stokes] [--cells N];
+it draws v(t) and z(t) to benchmarks/results/falling_sphere_CASE_N.png.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 from mpi4py import MPI
@@ -58,6 +60,7 @@ LEVELS = {  # cells per diameter near the axis; tol: the issue's 5 % quick, 2 % 
 KAPPA, WEIGHT, VIRTUAL_MASS = 1.0, "blend", 1.0
 R_TANK = 12.5 * D  # container radius, m
 WALL_DISTANCE = 3.0  # the run ends this many d above the bottom
+RESULTS = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
 
 
 def drag_cgw(re: float) -> float:
@@ -151,6 +154,28 @@ def run(case: str = "seed", cells: float = 8, *, log_every: int = 50, comm=MPI.C
             "stage_s": dict(cp.wall_s), "track": track}
 
 
+def plot(r: dict, path) -> None:
+    """v(t) and z(t) of a run against the reference terminal velocity (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t, z, v = r["track"].T
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.4))
+    a1.plot(t, -v * 1e3, label=f"fedem, {r['cells_per_d']:g} cells/d")
+    a1.axhline(r["v_ref"] * 1e3, color="k", ls="--",
+               label="drag curve x wall factor")
+    a1.set(xlabel="t (s)", ylabel="settling speed (mm/s)")
+    a1.legend(loc="lower right")
+    a2.plot(t, z * 1e3)
+    a2.set(xlabel="t (s)", ylabel="z of the centre (mm)")
+    fig.suptitle(f"falling sphere ({r['case']}): error {r['error']:.1%}, Re {r['re_sim']:.3g}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--level", choices=list(LEVELS), default="quick")
@@ -168,6 +193,10 @@ def main(argv=None):
         print(f"terminal velocity {r['v_sim']:.5f} m/s (Re {r['re_sim']:.1f}); drag curve "
               f"{r['v_unbounded']:.5f} m/s x wall factor {r['wall_factor']:.4f} = "
               f"{r['v_ref']:.5f} m/s")
+        png = RESULTS / f"falling_sphere_{a.case}_{cells:g}.png"
+        png.parent.mkdir(parents=True, exist_ok=True)
+        plot(r, png)
+        print(f"plot: {png}")
         print(f"error {r['error']:.4f} (relative terminal velocity)")
 
 

@@ -11,5 +11,5 @@ from .forcing import Penalty
 from .projection import Projection, rigid_velocity
 from .resolved import CoupledStep, CouplingUnstableError, ResolvedCoupling
 
-__all__ = ["CoupledStep", "CouplingUnstableError", "HydroForces", "Penalty", "Projection", "ResolvedCoupling",
-           "rigid_velocity"]
+__all__ = ["CoupledStep", "CouplingUnstableError", "HydroForces", "Penalty", "Projection",
+           "ResolvedCoupling", "rigid_velocity"]

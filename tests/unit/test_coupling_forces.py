@@ -73,7 +73,8 @@ def test_body_held_still_feels_its_buoyancy(gdim, axisymmetric):
     up = RHO * G * exact_volume(gdim, axisymmetric)
     vertical = 2 if gdim == 3 or axisymmetric else 1
     print(f"buoyancy {F[0, vertical]:.6g} N vs rho g V {up:.6g} N, "
-          f"rel {F[0, vertical] / up - 1:.2e}; torque/(F R) {np.abs(T).max() / (up * R):.1e}; |u|max {np.abs(f.u.x.array).max():.2e}")
+          f"rel {F[0, vertical] / up - 1:.2e}; torque/(F R) {np.abs(T).max() / (up * R):.1e}; "
+          f"|u|max {np.abs(f.u.x.array).max():.2e}")
     assert F[0, vertical] == pytest.approx(up, rel=0.01)
     others = np.delete(F[0], vertical)
     assert np.all(np.abs(others) < 1e-6 * up)
