@@ -23,6 +23,8 @@ inertia d/dt int rho u is larger than the body's own). With
 m + C_V rho_f V and the extra term C_V rho_f V a^n (a^n its acceleration
 over the last step) is added to the force, which is consistent (it cancels
 as dt -> 0) and damps the lag; the rotation likewise with the inertia.
+Contacts act on the same augmented mass, so a body at rest on a wall
+carries its whole submerged weight.
 Units SI.
 """
 
@@ -85,6 +87,7 @@ class ResolvedCoupling:
         c = dem.clumps
         self.mass = c.mass.copy()
         self.inertia = c.inertia.copy()
+        self._own = (c.mass.copy(), c.inertia.copy())  # the clumps' own, restored after a step
         self.virtual_mass = float(virtual_mass)
         self.rho_fluid = float(rho_fluid)
         self.m_v = self.virtual_mass * rho_fluid * c.volume
@@ -157,24 +160,24 @@ class ResolvedCoupling:
         F, T = self.forces.force, self.forces.torque
         v0, w0 = c.v.copy(), c.omega.copy()
         if self.virtual_mass:
-            # (m + m_v) a = F + m g + m_v a^n: hand the DEM, which uses m, the force
-            # whose acceleration on m is the same (contacts act on m alone)
-            mt = self.mass + self.m_v
-            g = dem.gravity
-            a = (F + self.mass[:, None] * g + self.m_v[:, None] * self._accel) / mt[:, None]
-            dem.force_ext[:] = self.mass[:, None] * (a - g)
-            # the rotation likewise: about z in 2-D (a unit-depth disc's in-plane
-            # moments are ~1/r^2 larger and meaningless), else with the mean
-            # principal moment (exact for spheres)
-            if dem.planar:
-                i, i_v = self.inertia[:, 2], self.I_v[:, 2]
-            else:
-                i, i_v = self.inertia.mean(axis=1), self.I_v.mean(axis=1)
-            dem.torque_ext[:] = (i / (i + i_v))[:, None] * (T + i_v[:, None] * self._alpha)
+            # (m + m_v) a = F + F_contact + m g + m_v a^n: the DEM advances the mass
+            # m + m_v, whose weight it takes as (m + m_v) g, so m_v g comes off the
+            # force; contacts then act on the same mass and a body at rest on a wall
+            # carries its whole submerged weight. The rotation likewise: I_v is
+            # proportional to I on every principal axis; its term in the world frame.
+            c.mass[:] = self._own[0] + self.m_v
+            c.inertia[:] = self._own[1] + self.I_v
+            dem.force_ext[:] = F + self.m_v[:, None] * (self._accel - dem.gravity)
+            R = c.rotation()
+            body = np.einsum("cba,cb->ca", R, self._alpha)
+            dem.torque_ext[:] = T + np.einsum("cab,cb->ca", R, self.I_v * body)
         else:
             dem.force_ext[:] = F
             dem.torque_ext[:] = T
-        dem.step(m)
+        try:
+            dem.step(m)
+        finally:
+            c.mass[:], c.inertia[:] = self._own
         a = (c.v - v0) / dt
         self._watch(a)
         self._accel = a

@@ -131,3 +131,29 @@ def test_penalty_drives_fluid_to_rigid_motion():
     print(f"largest deviation from the rigid motion inside: {err:.2e} m/s; F {F[0]}, T {T[0]}")
     assert err < 1e-4 * 0.1  # covered cells: chi / tau ~ 1e3 / (0.1 dt) against rho a0 / dt
     assert F[0, 0] < 0.0 and T[0, 2] < 0.0
+
+
+def test_disc_resting_on_the_floor_carries_its_submerged_weight():
+    """A disc (rho 2500) at rest on the tank floor in still water, virtual mass on:
+    the floor pushes back with its weight minus its buoyancy, (rho_p - rho_w) g V
+    (within 2 %: the projected volume and what is left of the settling into the
+    contact after 0.2 s, a stiff contact so that it is short; measured 0.2 %);
+    a contact acting on the body mass alone would carry m / (m + m_v) = 71 % of it."""
+    dom = tank((1.0, 0.6), 0.1, refine=[NearPoints(points=((0.5, R),), h=2 * R / 8,
+                                                   radius=2 * R, grow=0.2)])
+    clumps = dem.ClumpSet.from_templates(dem.sphere(R, dim=2), [[0.5, R, 0.0]],
+                                         density=2500.0)
+    proj = Projection(dom, clumps)
+    pen = Penalty(proj)
+    f = IPCS(dom, walls(2, False), rho=RHO, mu=1e-3, gravity=(0.0, -G), penalty=pen,
+             time_stepping=TimeStepping(dt=0.005))
+    f.hydrostatic_pressure()
+    solver = dem.DEM(clumps, dem.Material(E=1e9, nu=0.3, e=0.5, mu=0.3), walls=dom.walls,
+                     gravity=(0.0, -G, 0.0))
+    cp = ResolvedCoupling(solver, proj, pen, f, virtual_mass=1.0)
+    for _ in range(40):
+        cp.step()
+    submerged = (2500.0 - RHO) * G * math.pi * R**2
+    print(f"floor force {solver.contact_force[0, 1]:.5g} N/m, submerged weight "
+          f"{submerged:.5g} N/m, disc speed {abs(clumps.v[0, 1]):.1e} m/s")
+    assert solver.contact_force[0, 1] == pytest.approx(submerged, rel=0.02)
