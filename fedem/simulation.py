@@ -514,14 +514,6 @@ class Simulation:
                 self.dem, self.projection, self.penalty, self.flow.solver,
                 virtual_mass=scene.numerics.virtual_mass, rho_fluid=scene.phases.water.rho)
             self.forces = self.coupling.forces
-            if scene.domain.mode == "planar":
-                # the coupling's virtual mass turns the rotation with the mean principal
-                # moment; a disc of unit depth turns about z alone, and its in-plane
-                # moments (~ m / 12 for the 1 m depth) made that mean 5000 times Izz
-                # (d = 1 cm): a free disc's spin blew up in 3 steps
-                c = self.coupling
-                c.inertia = np.repeat(c.inertia[:, 2:], 3, axis=1)
-                c.I_v = np.repeat(c.I_v[:, 2:], 3, axis=1)
         self.t, self.step_count, self.n_out, self.segment = 0.0, 0, 0, 0
         self.last_dt, self.last_cfl, self.last_substeps = 0.0, 0.0, 0
         self._out_step = self._ck_step = -1  # the steps of the last output and checkpoint

@@ -85,9 +85,9 @@ class ResolvedCoupling:
         self.body_cfl = float(body_cfl)
         self.forces = HydroForces(penalty, self.fluid)
         c = dem.clumps
+        # the clumps' own mass and inertia: the step augments the live arrays, then restores
         self.mass = c.mass.copy()
         self.inertia = c.inertia.copy()
-        self._own = (c.mass.copy(), c.inertia.copy())  # the clumps' own, restored after a step
         self.virtual_mass = float(virtual_mass)
         self.rho_fluid = float(rho_fluid)
         self.m_v = self.virtual_mass * rho_fluid * c.volume
@@ -165,8 +165,8 @@ class ResolvedCoupling:
             # force; contacts then act on the same mass and a body at rest on a wall
             # carries its whole submerged weight. The rotation likewise: I_v is
             # proportional to I on every principal axis; its term in the world frame.
-            c.mass[:] = self._own[0] + self.m_v
-            c.inertia[:] = self._own[1] + self.I_v
+            c.mass[:] = self.mass + self.m_v
+            c.inertia[:] = self.inertia + self.I_v
             dem.force_ext[:] = F + self.m_v[:, None] * (self._accel - dem.gravity)
             R = c.rotation()
             body = np.einsum("cba,cb->ca", R, self._alpha)
@@ -177,7 +177,7 @@ class ResolvedCoupling:
         try:
             dem.step(m)
         finally:
-            c.mass[:], c.inertia[:] = self._own
+            c.mass[:], c.inertia[:] = self.mass, self.inertia
         a = (c.v - v0) / dt
         self._watch(a)
         self._accel = a
