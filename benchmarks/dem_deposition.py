@@ -7,7 +7,9 @@ are 10 wall triangles, and fall under gravity; dt = 20 % of the Rayleigh
 step. The same pour is run with 3-sphere clumps (equilateral triangles of
 side 1.2 R, random orientations) of the same total sphere count. Every
 case runs single-threaded and, if the kernels have a threaded path, on 2
-numba threads; the two states must be bit-identical.
+numba threads (scenes below ``fedem.dem.solver.THREADS_MIN_SPHERES``
+run on one whatever the count: ``threads_used``); the two states must be
+bit-identical.
 
 Speed: body-steps/s and sphere-steps/s of ``DEM.step`` (wall time, JIT
 compiled beforehand). ``--peer liggghts`` runs the sphere case in LIGGGHTS
@@ -157,7 +159,10 @@ def run_fedem(N: int, kind: str, steps: int, threads: int) -> dict:
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     c = d.clumps
     zc, ke = bed(c.x, c.v, c.mass, c.volume)
-    return {"N": N, "kind": kind, "threads": threads, "clumps": c.n_clumps, "steps": steps,
+    # a small scene runs on one thread whatever the count (fedem.dem.solver)
+    used = 1 if c.n_spheres < getattr(dem.solver, "THREADS_MIN_SPHERES", 0) else threads
+    return {"N": N, "kind": kind, "threads": threads, "threads_used": used,
+            "clumps": c.n_clumps, "steps": steps,
             "wall_s": round(wall, 3), "cpu_s": round(cpu, 3),
             "body_steps_per_s": c.n_clumps * steps / wall,
             "sphere_steps_per_s": c.n_spheres * steps / wall, "rebuilds": d.n_rebuilds,

@@ -11,15 +11,28 @@ kernel's own file, not to the kernels it calls from other files, so the
 cache lives in a directory named after a hash of all fedem/dem sources
 (under $NUMBA_CACHE_DIR if set, else fedem/dem/__pycache__): any edit to
 the DEM starts a fresh cache instead of running stale machine code.
+
+OpenMP threads (numba's default threading layer here) wait passively
+(``OMP_WAIT_POLICY=PASSIVE`` unless set): libgomp's default spins at every
+barrier, and with the cores shared a spinning thread holds the core its
+partner needs, so a DEM step of a few parallel regions took one scheduler
+time slice each (measured: 2 threads 40x slower than 1 on N = 1000 spheres
+with one core busy; passive, 0.8x). It must be set before libgomp starts,
+which numba does at the first threaded call (if another library started it
+earlier, its setting stays).
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
 from pathlib import Path
 
 import numba
 import numba.core.config
+
+# read when libgomp starts (numba's first threaded call; importing numba does not)
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 _SRC = Path(__file__).resolve().parent
 _DIGEST = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(_SRC.glob("*.py")))).hexdigest()

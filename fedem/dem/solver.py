@@ -4,7 +4,8 @@
 the contact lists and their tangential history, and runs the numba step
 loop of :mod:`fedem.dem.integrate`, rebuilding the neighbour lists of
 :mod:`fedem.dem.search` when the Verlet skin requires. The kernels run on
-numba's threads (``numba.set_num_threads``) but every threaded loop writes
+numba's threads (``numba.set_num_threads``; a scene of fewer than
+``THREADS_MIN_SPHERES`` spheres on one) but every threaded loop writes
 disjoint outputs and every sum is taken in a fixed order, so the same input
 gives a bit-identical state for any thread count: the replicated DEM of
 every MPI rank stays identical without communication.
@@ -26,6 +27,7 @@ per unit depth in effect).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import math
 
@@ -47,6 +49,11 @@ from .walls import (
 
 #: steps of prescribed wall motion sampled at once (memory ~ 80 B x groups per step)
 MOTION_CHUNK = 4096
+#: below this many spheres a DEM runs on one numba thread whatever the thread
+#: count: a step of a few parallel regions pays their start and barriers (tens
+#: of us, a time slice when the cores are shared) for a few hundred us of work
+#: (measured, one core busy: N = 1000, 2 threads 5.2 M sphere-steps/s, 1 thread 6.5 M)
+THREADS_MIN_SPHERES = 5000
 
 
 def rayleigh_dt(R, density, E, nu):
@@ -181,6 +188,20 @@ class DEM:
             rho = rho * 0.75 / c.radius
         return float(rayleigh_dt(c.radius, rho, E, nu).min())
 
+    @contextlib.contextmanager
+    def _threads(self):
+        """numba's thread count for the kernels: one below THREADS_MIN_SPHERES
+        (same bits either way), restored on exit."""
+        before = numba.get_num_threads()
+        small = self.clumps.n_spheres < THREADS_MIN_SPHERES
+        if small and before > 1:
+            numba.set_num_threads(1)
+        try:
+            yield
+        finally:
+            if small and before > 1:
+                numba.set_num_threads(before)
+
     def _rebuild(self):
         c = self.clumps
         s_pos = self._s_pos
@@ -231,10 +252,11 @@ class DEM:
             self._g_kin[:, 6:9] = self._centre0 + self._wall_d
             place_walls(self._wall_d, self._wall_q, self._centre0, self._vert_ref, self._v_grp,
                         self.vertices, self.faces, self._m_faces, self._planes, self._vert0)
-        integrate.place_spheres(c.x, c.q, c.first, c.offset, self._s_pos, self._s_pos0,
-                                self._disp2)
-        self._rebuild()
-        self._forces(0.0)
+        with self._threads():
+            integrate.place_spheres(c.x, c.q, c.first, c.offset, self._s_pos, self._s_pos0,
+                                    self._disp2)
+            self._rebuild()
+            self._forces(0.0)
 
     def free_flight(self, reach: float) -> bool:
         """True when no contact can start while no sphere moves more than `reach` (m):
@@ -281,7 +303,8 @@ class DEM:
                 m_d = np.zeros((1, 0, 3))
                 m_q = np.zeros((1, 0, 4))
                 m_kin = np.zeros((1, 0, 9))
-            self._advance(m, m_d, m_q, m_kin)
+            with self._threads():
+                self._advance(m, m_d, m_q, m_kin)
             if self.wall_motion:
                 self._wall_d[:] = m_d[-1]
                 self._wall_q[:] = m_q[-1]

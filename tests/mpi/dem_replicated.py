@@ -80,6 +80,7 @@ def main(steps: int) -> dict:
     threads = min(1 + comm.rank % 2, numba.config.NUMBA_NUM_THREADS)
     numba.set_num_threads(threads)
     threads = numba.get_num_threads()
+    dem.solver.THREADS_MIN_SPHERES = 0  # thread this small scene too
     d = scene()
     t0 = time.perf_counter()
     d.step(steps)

@@ -85,12 +85,13 @@ def test_state_does_not_depend_on_the_skin():
                                                                       b.clumps.omega)
 
 
-def test_state_does_not_depend_on_the_thread_count():
+def test_state_does_not_depend_on_the_thread_count(monkeypatch):
     """One numba thread adds each pair force to its clumps as it goes; two
     evaluate pairs and wall contacts on their own and gather per clump: the
     same numbers added in the same order, so the same bits."""
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("numba has a single thread on this machine")
+    monkeypatch.setattr(dem.solver, "THREADS_MIN_SPHERES", 0)  # thread this small box too
     before = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
