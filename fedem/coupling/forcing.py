@@ -23,6 +23,13 @@ The issue's form is chi = beta and tau = kappa dt. Two measured departures
   linear -5.7 % / +44 %, blend -4.2 % / +11 % (12 cells: -1.3 % / +7.6 %).
   A linear weight with a small kappa (0.01) holds the cut cells rigid, the
   body grows by half a cell: -11 % at Re ~ 100.
+  A cell several clumps share is always held linearly, chi = beta: its target
+  is the mean of their motions (update), which no rigid body has, and the
+  neighbouring cells' targets contradict it. Held 1000 times harder at
+  beta ~ 1, the mismatch's reaction blew up the sub-cell grains of the
+  landslide (demos/landslide.py, t = 0.51 s: a cell of four grains spinning
+  at -44 to 34 rad/s); held linearly, the grains of the cell relax the fluid
+  towards their mean motion within about a step, as a drag law would.
 - tau: with kappa dt alone viscous diffusion over a step carries the body's
   momentum sqrt(nu kappa dt) into the fluid (0.2 d in the Re ~ 0.5 case, an
   error that fell with dt, not with h: +16 % at CFL 0.5, +10 % at 0.1); the
@@ -64,7 +71,7 @@ class Penalty:
     Pass it to ``IPCS(..., penalty=)`` or ``CoupledNS(..., penalty=)``; call
     :meth:`update` after every ``projection.update()`` and before the fluid
     step. Attributes: ``beta`` (DG0 solid fraction), ``u_s`` (UFL rigid
-    velocity, m/s), ``chi`` (UFL weight), ``velocity``, ``centre`` (DG0 vector, m/s and m) and
+    velocity, m/s), ``chi`` (DG0 weight), ``velocity``, ``centre`` (DG0 vector, m/s and m) and
     ``omega`` (DG0, rad/s; scalar in 2-D, absent in axisymmetric mode).
     """
 
@@ -95,8 +102,8 @@ class Penalty:
             self.omega = fem.Function(dfx.function_space(msh, "DG", 0, (3,)))
             self.u_s = self.velocity + ufl.cross(self.omega, x - self.centre)
         self._block = dfx.cell_dofs(self.velocity.function_space)[:projection.n_owned, 0]
-        b = self.beta
-        self.chi = b if weight == "linear" else b / (1.0 - b + BLEND_FLOOR)
+        # chi per cell (DG0), filled at update(): the weight of the module docstring
+        self.chi = fem.Function(self.beta.function_space, name="chi")
         self.update()
 
     def density(self, u, rho, dt, mu):
@@ -130,9 +137,9 @@ class Penalty:
         its reaction goes to the clumps by the same shares
         (fedem.coupling.forces). Before, the whole cell went to its dominant clump
         with the whole reaction, so a grain's force jumped with which neighbour
-        dominated a shared cell (sub-cell grains packed a few to a cell; the
-        landslide's underwater pile of demos/landslide.py blows up either way,
-        its cause is open). A cell of one clump gets exactly its motion."""
+        dominated a shared cell (sub-cell grains packed a few to a cell). Shared
+        cells are held with chi = beta (module docstring). A cell of one clump
+        gets exactly its motion and the weight of ``weight``."""
         proj, c = self.projection, self.projection.clumps
         pc, pk = proj.pair_cell, proj.pair_clump
         total = np.bincount(pc, proj.pair_beta, minlength=proj.n_owned)
@@ -159,7 +166,13 @@ class Penalty:
                 np.add.at(vel, pc, w[:, None] * np.cross(om, d))
                 omega = np.zeros((no, 3))
                 np.add.at(omega, pc, w[:, None] * om)
-        single = np.bincount(pc, minlength=no) == 1
+        count = np.bincount(pc, minlength=no)
+        single = count == 1
+        b = self.beta.x.array[proj.dof]
+        chi = b.copy() if self.weight == "linear" else b / (1.0 - b + BLEND_FLOOR)
+        chi[count > 1] = b[count > 1]  # shared cells: linear (module docstring)
+        self.chi.x.array[proj.dof] = chi
+        self.chi.x.scatter_forward()
         one = np.flatnonzero(single[pc])  # cells of one clump: its own numbers exactly
         centre[pc[one]] = xk[one]
         vel[pc[one]] = vk[one]

@@ -133,6 +133,29 @@ def test_penalty_drives_fluid_to_rigid_motion():
     assert F[0, 0] < 0.0 and T[0, 2] < 0.0
 
 
+def test_cells_shared_by_several_clumps_are_held_linearly():
+    """Sub-cell grains packed a few to a cell (the landslide's quick variant) have
+    no rigid motion in common: a cell they share is held with the linear weight
+    chi = beta, a cell of one clump with the blend beta / (1 - beta + 1e-3). With the
+    blend, a shared cell at beta ~ 1 was held 1000 times harder towards a mean
+    motion its neighbours' targets contradict, and the reaction of that mismatch
+    blew the grains up (demos/landslide.py, t = 0.51 s)."""
+    dom = tank((1.0, 1.0), 0.1)  # 0.1 m cells against discs of radius 0.02 m
+    clumps = dem.ClumpSet.from_templates(
+        dem.sphere(0.02, dim=2), [[0.50, 0.50, 0.0], [0.53, 0.51, 0.0], [0.2, 0.2, 0.0]],
+        density=2650.0, velocity=[[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    proj = Projection(dom, clumps)
+    pen = Penalty(proj)
+    n = np.bincount(proj.pair_cell, minlength=proj.n_owned)
+    beta = proj.beta.x.array[proj.dof]  # per owned cell
+    chi = pen.chi.x.array[proj.dof]
+    shared, single = n > 1, n == 1
+    assert shared.any() and single.any()
+    assert np.array_equal(chi[shared], beta[shared])
+    assert np.allclose(chi[single], beta[single] / (1.0 - beta[single] + 1e-3), rtol=1e-14)
+    assert np.all(chi[n == 0] == 0.0)
+
+
 def test_disc_resting_on_the_floor_carries_its_submerged_weight():
     """A disc (rho 2500) at rest on the tank floor in still water, virtual mass on:
     the floor pushes back with its weight minus its buoyancy, (rho_p - rho_w) g V
