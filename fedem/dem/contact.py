@@ -139,7 +139,7 @@ def mix(materials, *, restitution: dict | None = None, friction: dict | None = N
     return PairTable(E_star, G_star, damping_ratio(e), mu, e, mu_r)
 
 
-@njit
+@inline
 def hertz_mindlin_s(delta, vn, vt0, vt1, vt2, n0, n1, n2, s0, s1, s2, R_star, m_star, E_star,
                     G_star, beta, mu, dt):
     """Hertz-Mindlin force of one contact, all scalars (the kernel of
@@ -208,41 +208,43 @@ def hertz_mindlin(delta, vn, vt, n, shear, R_star, m_star, E_star, G_star, beta,
     return fn, ft0, ft1, ft2, energy
 
 
-@njit
-def contact_force(p0, p1, p2, n0, n1, n2, delta, w0, w1, w2, s0, s1, s2, R_star, m_star,
-                  E_star, G_star, beta, mu, dt, x0, x1, x2, v0, v1, v2, c0, c1, c2, mu_r, o0, o1,
-                  o2):
-    """Force and torque of one contact on a clump c, all scalars (no arrays:
-    a call that passes arrays costs more than this arithmetic).
+@inline
+def contact_force(p, n, delta, w, s, R_star, m_star, E_star, G_star, beta, mu, dt, x, v, c,
+                  mu_r, o):
+    """Force and torque of one contact on a clump c, over scalars and 3-tuples
+    of scalars (no arrays: a call that passes arrays costs more than this
+    arithmetic; under 30 arguments, so numba can inline it).
 
     x m, v m/s and c rad/s are the centre, velocity and angular velocity of
     clump c. The contact point p m is the middle of the overlap, n the unit normal
     towards c; the velocity of c's material there, v_c + omega_c x (p - x_c),
-    is taken relative to (w0, w1, w2) m/s, the other body's material velocity
-    at p; (s0, s1, s2) m is the tangential spring. mu_r is the rolling
-    resistance and (o0, o1, o2) rad/s the other body's angular velocity.
+    is taken relative to w m/s, the other body's material velocity at p; s m
+    is the tangential spring. mu_r is the rolling resistance and o rad/s the
+    other body's angular velocity.
     Returns (f (3) N on c, its torque about x_c, (p - x_c) x f + T_r (3)
     N m, the updated spring (3) m, the elastic energy J, the rolling torque
-    T_r (3) N m on c, the other body feeling -T_r).
+    T_r (3) N m on c, the other body feeling -T_r), as 13 floats.
     """
-    r0 = p0 - x0
-    r1 = p1 - x1
-    r2 = p2 - x2
-    u0 = v0 + c1 * r2 - c2 * r1 - w0
-    u1 = v1 + c2 * r0 - c0 * r2 - w1
-    u2 = v2 + c0 * r1 - c1 * r0 - w2
+    n0, n1, n2 = n
+    c0, c1, c2 = c
+    r0 = p[0] - x[0]
+    r1 = p[1] - x[1]
+    r2 = p[2] - x[2]
+    u0 = v[0] + c1 * r2 - c2 * r1 - w[0]
+    u1 = v[1] + c2 * r0 - c0 * r2 - w[1]
+    u2 = v[2] + c0 * r1 - c1 * r0 - w[2]
     vn = u0 * n0 + u1 * n1 + u2 * n2
     fn, ft0, ft1, ft2, s0, s1, s2, en = hertz_mindlin_s(
-        delta, vn, u0 - vn * n0, u1 - vn * n1, u2 - vn * n2, n0, n1, n2, s0, s1, s2,
+        delta, vn, u0 - vn * n0, u1 - vn * n1, u2 - vn * n2, n0, n1, n2, s[0], s[1], s[2],
         R_star, m_star, E_star, G_star, beta, mu, dt)
     f0 = fn * n0 + ft0
     f1 = fn * n1 + ft1
     f2 = fn * n2 + ft2
     tr0 = tr1 = tr2 = 0.0
     if mu_r > 0.0:
-        a0 = c0 - o0
-        a1 = c1 - o1
-        a2 = c2 - o2
+        a0 = c0 - o[0]
+        a1 = c1 - o[1]
+        a2 = c2 - o[2]
         an = a0 * n0 + a1 * n1 + a2 * n2
         a0 -= an * n0
         a1 -= an * n1
@@ -265,8 +267,8 @@ def pair_contact(k, pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v
     ti1, ti2, tj0, tj1, tj2, energy): state 0 apart, 1 touching, 2 touching
     for the first time; f N on the clump of sphere i, ti, tj N m its moments
     about the centres of the clumps of i and j; energy J."""
-    i = pair_i[k]
-    j = pair_j[k]
+    i = np.uint64(pair_i[k])  # unsigned: no negative-index wrap on every access
+    j = np.uint64(pair_j[k])
     d0 = s_pos[i, 0] - s_pos[j, 0]
     d1 = s_pos[i, 1] - s_pos[j, 1]
     d2 = s_pos[i, 2] - s_pos[j, 2]
@@ -297,8 +299,8 @@ def pair_contact(k, pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v
     n1 = d1 * inv
     n2 = d2 * inv
     a = s_rad[j] - 0.5 * delta
-    ci = s_clump[i]
-    cj = s_clump[j]
+    ci = np.uint64(s_clump[i])
+    cj = np.uint64(s_clump[j])
     p0 = s_pos[j, 0] + a * n0
     p1 = s_pos[j, 1] + a * n1
     p2 = s_pos[j, 2] + a * n2
@@ -308,16 +310,17 @@ def pair_contact(k, pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v
     w0 = v[cj, 0] + omega[cj, 1] * rj2 - omega[cj, 2] * rj1
     w1 = v[cj, 1] + omega[cj, 2] * rj0 - omega[cj, 0] * rj2
     w2 = v[cj, 2] + omega[cj, 0] * rj1 - omega[cj, 1] * rj0
-    mi = c_mat[ci]
-    mj = c_mat[cj]
+    mi = np.uint64(c_mat[ci])
+    mj = np.uint64(c_mat[cj])
     R_star = s_rad[i] * s_rad[j] / (s_rad[i] + s_rad[j])
     m_star = mass[ci] * mass[cj] / (mass[ci] + mass[cj])
     f0, f1, f2, t0, t1, t2, s0, s1, s2, en, tr0, tr1, tr2 = contact_force(
-        p0, p1, p2, n0, n1, n2, delta, w0, w1, w2, shear[k, 0], shear[k, 1],
-        shear[k, 2], R_star, m_star, E_star[mi, mj], G_star[mi, mj], beta[mi, mj],
-        mu[mi, mj], dt, x[ci, 0], x[ci, 1], x[ci, 2], v[ci, 0], v[ci, 1], v[ci, 2],
-        omega[ci, 0], omega[ci, 1], omega[ci, 2], mu_r[mi, mj], omega[cj, 0], omega[cj, 1],
-        omega[cj, 2])
+        (p0, p1, p2), (n0, n1, n2), delta, (w0, w1, w2), (shear[k, 0], shear[k, 1],
+                                                          shear[k, 2]),
+        R_star, m_star, E_star[mi, mj], G_star[mi, mj], beta[mi, mj], mu[mi, mj], dt,
+        (x[ci, 0], x[ci, 1], x[ci, 2]), (v[ci, 0], v[ci, 1], v[ci, 2]),
+        (omega[ci, 0], omega[ci, 1], omega[ci, 2]), mu_r[mi, mj],
+        (omega[cj, 0], omega[cj, 1], omega[cj, 2]))
     shear[k, 0] = s0
     shear[k, 1] = s1
     shear[k, 2] = s2
@@ -346,7 +349,8 @@ def pair_forces(pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v, om
     """
     n_contact = 0
     n_new = 0
-    for k in prange(len(pair_i)):
+    for kk in prange(len(pair_i)):
+        k = np.uint64(kk)  # unsigned indices (see pair_contact)
         state, f0, f1, f2, ti0, ti1, ti2, tj0, tj1, tj2, en = pair_contact(
             k, pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v, omega, mass,
             c_mat, E_star, G_star, beta, mu, mu_r, dt)
@@ -379,7 +383,7 @@ def pair_forces_serial(pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x
     torque[:] = 0.0
     n_contact = 0
     n_new = 0
-    for k in range(len(pair_i)):
+    for k in range(np.uint64(len(pair_i))):  # unsigned indices (see pair_contact)
         state, f0, f1, f2, ti0, ti1, ti2, tj0, tj1, tj2, en = pair_contact(
             k, pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v, omega, mass,
             c_mat, E_star, G_star, beta, mu, mu_r, dt)
@@ -388,8 +392,8 @@ def pair_forces_serial(pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x
         n_contact += 1
         if state == 2:
             n_new += 1
-        ci = s_clump[pair_i[k]]
-        cj = s_clump[pair_j[k]]
+        ci = np.uint64(s_clump[pair_i[k]])
+        cj = np.uint64(s_clump[pair_j[k]])
         force[ci, 0] += f0
         force[ci, 1] += f1
         force[ci, 2] += f2

@@ -31,6 +31,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ._jit import inline, njit, pnjit, prange
 from .contact import pair_forces, pair_forces_serial
 from .quaternion import cos_sin, quat_mul_s, quat_normalize_s, quat_rows
@@ -72,7 +74,8 @@ def kick_one(c, v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity
 @pnjit
 def kick(v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity, h, planar):
     """Half-kick of every clump (:func:`kick_one`)."""
-    for c in prange(v.shape[0]):
+    for cc in prange(v.shape[0]):
+        c = np.uint64(cc)
         kick_one(c, v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity, h, planar)
 
 
@@ -148,7 +151,8 @@ def drift_one(c, x, q, v, omega, inertia, dt):
 @pnjit
 def drift(x, q, v, omega, inertia, dt):
     """Drift of every clump (:func:`drift_one`)."""
-    for c in prange(x.shape[0]):
+    for cc in prange(x.shape[0]):
+        c = np.uint64(cc)
         drift_one(c, x, q, v, omega, inertia, dt)
 
 
@@ -159,14 +163,15 @@ def place_one(c, x, q, first, s_off, s_pos, s_pos0):
     d2 = 0.0
     if first[c + 1] - first[c] == 1 and s_off[first[c], 0] == 0.0 \
             and s_off[first[c], 1] == 0.0 and s_off[first[c], 2] == 0.0:
-        s = first[c]  # a sphere at its centre of mass: x + R 0 = x exactly
+        s = np.uint64(first[c])  # a sphere at its centre of mass: x + R 0 = x exactly
         e = 0.0
         for a in range(3):
             s_pos[s, a] = x[c, a]
             e += (x[c, a] - s_pos0[s, a]) ** 2
         return e
     R00, R01, R02, R10, R11, R12, R20, R21, R22 = quat_rows(q[c, 0], q[c, 1], q[c, 2], q[c, 3])
-    for s in range(first[c], first[c + 1]):
+    for ss in range(first[c], first[c + 1]):
+        s = np.uint64(ss)
         o0 = s_off[s, 0]
         o1 = s_off[s, 1]
         o2 = s_off[s, 2]
@@ -189,7 +194,8 @@ def place_spheres(x, q, first, s_off, s_pos, s_pos0, disp2):
     """World sphere centres s_pos (ns, 3) m = x_c + R(q_c) offset; returns the
     largest squared displacement (m^2) since s_pos0 (the last rebuild).
     disp2 (nc,) scratch."""
-    for c in prange(x.shape[0]):
+    for cc in prange(x.shape[0]):
+        c = np.uint64(cc)
         disp2[c] = place_one(c, x, q, first, s_off, s_pos, s_pos0)
     d2 = 0.0
     for c in range(x.shape[0]):
@@ -204,7 +210,8 @@ def kick_drift_place(v, omega, x, q, mass, inertia, force, torque, f_ext, t_ext,
     closes the previous one, whose forces are the same), drift over dt s,
     sphere centres. Returns the largest squared sphere displacement since
     the last rebuild, m^2 (disp2 (nc,) scratch)."""
-    for c in prange(x.shape[0]):
+    for cc in prange(x.shape[0]):
+        c = np.uint64(cc)  # unsigned: no negative-index wrap on every access
         kick_one(c, v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity, h, planar)
         drift_one(c, x, q, v, omega, inertia, dt)
         disp2[c] = place_one(c, x, q, first, s_off, s_pos, s_pos0)
@@ -220,12 +227,14 @@ def gather(first, cp_start, cp_entry, p_touch, p_f, p_ti, p_tj, w_count, w_f, w_
     """Contact force and torque of every clump (nc, 3), N and N m (overwritten),
     from the per-pair and per-wall-slot results, added in the order of a
     serial loop over pairs, then over spheres and their wall slots."""
-    for c in prange(force.shape[0]):
+    for cc in prange(force.shape[0]):
+        c = np.uint64(cc)  # unsigned: no negative-index wrap on every access
         f0 = f1 = f2 = 0.0
         t0 = t1 = t2 = 0.0
         for e in range(cp_start[c], cp_start[c + 1]):
-            k = cp_entry[e]
-            if k >= 0:
+            ke = cp_entry[e]
+            if ke >= 0:
+                k = np.uint64(ke)
                 if p_touch[k]:
                     f0 += p_f[k, 0]
                     f1 += p_f[k, 1]
@@ -234,7 +243,7 @@ def gather(first, cp_start, cp_entry, p_touch, p_f, p_ti, p_tj, w_count, w_f, w_
                     t1 += p_ti[k, 1]
                     t2 += p_ti[k, 2]
             else:
-                k = -k - 1
+                k = np.uint64(-ke - 1)
                 if p_touch[k]:
                     f0 -= p_f[k, 0]
                     f1 -= p_f[k, 1]
@@ -242,7 +251,8 @@ def gather(first, cp_start, cp_entry, p_touch, p_f, p_ti, p_tj, w_count, w_f, w_
                     t0 -= p_tj[k, 0]
                     t1 -= p_tj[k, 1]
                     t2 -= p_tj[k, 2]
-        for s in range(first[c], first[c + 1]):
+        for ss in range(first[c], first[c + 1]):
+            s = np.uint64(ss)
             for m in range(w_count[s]):
                 f0 += w_f[s, m, 0]
                 f1 += w_f[s, m, 1]
@@ -263,7 +273,9 @@ def wall_scatter(s_clump, w_count, w_f, w_t, force, torque):
     """Add the wall-slot forces and moments to their clumps, sphere by sphere
     and slot by slot (the gather's order): force, torque (nc, 3) N, N m."""
     for s in range(w_count.shape[0]):
-        c = s_clump[s]
+        if w_count[s] == 0:
+            continue
+        c = np.uint64(s_clump[s])
         for m in range(w_count[s]):
             force[c, 0] += w_f[s, m, 0]
             force[c, 1] += w_f[s, m, 1]

@@ -92,15 +92,17 @@ def _partners(i, pos, rad, clump, skin, dims, cell, order, start, sp, out, m):
     for a in range(max(k0 - 1, 0), min(k0 + 2, dims[0])):
         for b in range(max(k1 - 1, 0), min(k1 + 2, dims[1])):
             row = (a * dims[1] + b) * dims[2]
-            for s in range(start[row + c_lo], start[row + c_hi + 1]):
+            for ss in range(start[row + c_lo], start[row + c_hi + 1]):
                 # branch-free: about half the candidates fail j > i at random,
                 # which a branch would mispredict
+                s = np.uint64(ss)  # unsigned: no negative-index wrap on every access
                 j = order[s]
                 d0 = p0 - sp[s, 0]
                 d1 = p1 - sp[s, 1]
                 d2 = p2 - sp[s, 2]
                 cut = ri + sp[s, 3] + skin
-                ok = (j > i) & (d0 * d0 + d1 * d1 + d2 * d2 < cut * cut) & (clump[j] != ci)
+                ok = (j > i) & (d0 * d0 + d1 * d1 + d2 * d2 < cut * cut) & (
+                    clump[np.uint64(j)] != ci)
                 if m < out.shape[0]:
                     out[m] = j  # kept only if ok: m then moves past it
                 m += ok
@@ -228,7 +230,9 @@ def carry_history(old_i, old_j, old_shear, old_touch, new_i, new_j):
         while o < no and (old_i[o] < new_i[k] or (old_i[o] == new_i[k] and old_j[o] < new_j[k])):
             o += 1
         if o < no and old_i[o] == new_i[k] and old_j[o] == new_j[k]:
-            shear[k] = old_shear[o]
+            shear[k, 0] = old_shear[o, 0]  # element by element: a row slice costs a view
+            shear[k, 1] = old_shear[o, 1]
+            shear[k, 2] = old_shear[o, 2]
             touch[k] = old_touch[o]
     return shear, touch
 

@@ -407,7 +407,8 @@ def wall_forces(s_pos, s_rad, s_clump, x, v, omega, mass, c_mat, vert, faces, pl
         new_key = np.empty((S, 3), dtype=np.int64)
         new_n = np.empty((S, 3))
         new_shear = np.empty((S, 3))
-        for i in range(chunk * size, min((chunk + 1) * size, ns)):
+        for ii in range(chunk * size, min((chunk + 1) * size, ns)):
+            i = np.uint64(ii)  # unsigned: no negative-index wrap on every access
             lo = wc_start[i]
             hi = wc_start[i + 1]
             if hi == lo:
@@ -424,7 +425,7 @@ def wall_forces(s_pos, s_rad, s_clump, x, v, omega, mass, c_mat, vert, faces, pl
             if m < 0 or m > S:
                 overflow += 1
                 m = S if m > S else 0
-            c = s_clump[i]
+            c = np.uint64(s_clump[i])
             old = w_count[i]
             for o in range(old):
                 used[o] = False
@@ -464,8 +465,8 @@ def wall_forces(s_pos, s_rad, s_clump, x, v, omega, mass, c_mat, vert, faces, pl
                 new_n[k, 2] = n2
                 for a in range(3):
                     new_key[k, a] = key[k, a]
-                mi = c_mat[c]
-                mw = f_mat[face[k]]
+                mi = np.uint64(c_mat[c])
+                mw = np.uint64(f_mat[face[k]])
                 cp0 = q[k, 0] - 0.5 * delta[k] * n0
                 cp1 = q[k, 1] - 0.5 * delta[k] * n1
                 cp2 = q[k, 2] - 0.5 * delta[k] * n2
@@ -482,11 +483,11 @@ def wall_forces(s_pos, s_rad, s_clump, x, v, omega, mass, c_mat, vert, faces, pl
                     u1 = g_kin[g, 1] + o2 * rg0 - o0 * rg2
                     u2 = g_kin[g, 2] + o0 * rg1 - o1 * rg0
                 f0, f1, f2, t0, t1, t2, s0, s1, s2, en, _, _, _ = contact_force(
-                    cp0, cp1, cp2, n0, n1, n2, delta[k], u0, u1, u2,
-                    new_shear[k, 0], new_shear[k, 1], new_shear[k, 2], r, mass[c],
-                    E_star[mi, mw], G_star[mi, mw], beta[mi, mw], mu[mi, mw], dt, x[c, 0],
-                    x[c, 1], x[c, 2], v[c, 0], v[c, 1], v[c, 2], omega[c, 0], omega[c, 1],
-                    omega[c, 2], mu_r[mi, mw], o0, o1, o2)
+                    (cp0, cp1, cp2), (n0, n1, n2), delta[k], (u0, u1, u2),
+                    (new_shear[k, 0], new_shear[k, 1], new_shear[k, 2]), r, mass[c],
+                    E_star[mi, mw], G_star[mi, mw], beta[mi, mw], mu[mi, mw], dt,
+                    (x[c, 0], x[c, 1], x[c, 2]), (v[c, 0], v[c, 1], v[c, 2]),
+                    (omega[c, 0], omega[c, 1], omega[c, 2]), mu_r[mi, mw], (o0, o1, o2))
                 new_shear[k, 0] = s0
                 new_shear[k, 1] = s1
                 new_shear[k, 2] = s2
