@@ -34,17 +34,22 @@ SWEEP = ("c18", "c12", "quick")  # 18, 12, 8 cells/d (fine first): ratio 1.5
 
 
 def parse(argv=None):
-    return _parse("floating_sphere", LEVELS, argv, options=lambda ap: ap.add_argument(
-        "--sweep", action="store_true", help=f"run {SWEEP}, grid convergence of T_d"))
+    def options(ap):
+        ap.add_argument("--sweep", action="store_true",
+                        help=f"run {SWEEP}, grid convergence of T_d")
+        ap.add_argument("--dim", type=int, choices=(2, 3), default=2,
+                        help="2: axisymmetric; 3: quarter tank with mirror symmetry")
+    return _parse("floating_sphere", LEVELS, argv, options=options)
 
 
-def one(level: str) -> dict:
+def one(level: str, dim: int = 2) -> dict:
     lv = LEVELS[level]
-    r = case.run(lv["cells"], log_every=0)
+    r = case.run(lv["cells"], log_every=0 if dim == 2 else 25, dim=dim)
     if MPI.COMM_WORLD.rank == 0:
-        case.plot(r, RESULTS / f"floating_sphere_{lv['cells']:g}.png")
+        case.plot(r, RESULTS / f"floating_sphere_{'3d_' if dim == 3 else ''}{lv['cells']:g}.png")
     return {
-        "case": "floating_sphere", "level": level, "resolution": f"{lv['cells']} cells/d",
+        "case": "floating_sphere" if dim == 2 else "floating_sphere_3d", "level": level, "dim": dim,
+        "resolution": f"{lv['cells']} cells/d",
         "cells": r["cells"], "dofs": r["dofs"], "steps": r["steps"],
         "wall_s": round(r["wall_s"], 2), "setup_s": round(r["setup_s"], 2),
         "error": r["error"], "draft_R": r["draft"] / case.R, "draft_ref_R": r["draft_ref"] / case.R,
@@ -60,8 +65,10 @@ def one(level: str) -> dict:
 
 def main(argv=None) -> dict:
     a = parse(argv)
+    if a.dim == 3 and a.sweep:
+        raise SystemExit("--sweep is axisymmetric only")
     if not a.sweep:
-        return report("floating_sphere", one(a.level))
+        return report("floating_sphere", one(a.level, a.dim))
     rows = [one(level) for level in SWEEP]
     gci = roache(*(r["T_d"] for r in rows), r=1.5)
     for r in rows[1:]:

@@ -28,8 +28,25 @@ water (fedem.vof.two_phase says why). With the BDF2 inertia a body moving
 the surface blows the flow up (t = 0.36 s in a planar version of this case).
 The mesh is graded: h = 2R / N within 1.5 R of the sphere, 2 h in a band of
 +-0.5 R around the still level out to the wall, 4 h elsewhere.
-Run: python demos/floating_sphere.py --level quick|full [--cells N];
-draws z(t) to benchmarks/results/floating_sphere_N.png.
+3-D (``--dim 3``, quick level): a quarter tank [0, L] x [0, L] x [0, 1.5] m
+with the sphere's centre on the edge x = y = 0 and free slip on the planes
+x = 0, y = 0 (symmetry), the far walls and the bottom, open top; the mesh
+conforms to the still level and is graded as in 2-D (h within 1.5 R of the
+sphere, 2 h in the +-0.5 R band around the level, 4 h elsewhere). The
+coupling completes the quarter's forces, enclosed mass and water volumes
+by their mirror images (``mirror=(0, 1)``, fedem.coupling.forces) and the DEM
+moves the whole sphere. L = 1.8 m: the heave radiates waves of
+omega = 2 pi / 1.1 s, k = omega^2 / g = 3.3 /m (k depth = 3.3, deep water
+within 0.3 %), group speed c_g = g / (2 omega) = 0.86 m/s; leaving the
+waterline at r = R they are back from the nearest far wall (the mirror images
+make it a 2 L square tank) after 2 (L - R) / c_g = 3.6 s, past the crests of
+the three oscillations analysed (t ~ 0, 1.15, 2.3, 3.45 s). The longer, faster
+components of the release transient come back earlier, weakened by the
+1/sqrt(r) spreading of 3-D waves. One step's LU costs ~20 s on one core
+(42.5k dofs), so an earlier step's LU preconditions GMRES (Q3D_PETSC), and
+dt follows the CFL target Q3D_CFL = 1 (0.011 s) rather than 0.5.
+Run: python demos/floating_sphere.py --level quick|full [--cells N] [--dim 3];
+draws z(t) to benchmarks/results/floating_sphere_N.png (3-D: _3d_N).
 """
 
 from __future__ import annotations
@@ -45,6 +62,7 @@ from scipy.optimize import brentq, curve_fit
 
 from fedem import dem, fluid, mesh
 from fedem.coupling import Penalty, Projection, ResolvedCoupling
+from fedem.fluid.ipcs import TimeStepping
 from fedem.vof import measures
 from fedem.vof.two_phase import Phases, TwoPhase
 
@@ -55,6 +73,21 @@ PHASES = Phases()  # water 1000, air 1.2 kg/m^3
 R_TANK, DEPTH, AIR = 2.0, 1.0, 0.5  # m: tank radius, water depth, air above
 RELEASE = 0.1  # centre released this many R above the still level
 T_END = 3.6  # s: three periods and a half
+# 3-D quarter tank half-width (m): see build_3d and the module docstring
+L_3D = 1.8
+Q3D_BAND = 1.8  # m from the axis: the 2 h band around the still level
+Q3D_GROW = 2.0  # R: grading from h to 4 h around the sphere's box
+# 3-D: MUMPS's LU of a 42k-dof P2/P1 system costs ~20 s on one core, so the LU of an
+# earlier step preconditions GMRES (same answer to rtol 1e-10; measured force 301.5215187
+# against LU's 301.5215185 N) and is refreshed when GMRES needs more than Q3D_MAX_ITS
+# (the count grows ~+6 a step at dt = 0.011 s; with a refresh at 40 it jumped from 28
+# to over 200 at t = 0.35 s, hence 20 and room up to 1000)
+Q3D_PETSC = {"ksp_type": "gmres", "ksp_rtol": 1e-10, "ksp_atol": 0.0, "ksp_max_it": 1000,
+             "ksp_gmres_restart": 200}
+Q3D_MAX_ITS = 20
+# 3-D: fluid CFL target (TwoPhase's dt = cfl h_min / sqrt(g H) here): 1.0 gives dt =
+# 0.011 s (97 steps a period), twice the axisymmetric case's 0.5, to fit the one-core budget
+Q3D_CFL = 1.0
 LEVELS = {  # cells per diameter at the sphere; tol: the issue's 1 % of R on the draft
     "quick": {"cells": 8, "tol": 0.01},
     "c12": {"cells": 12, "tol": 0.01},
@@ -80,8 +113,12 @@ def draft_reference() -> float:
     return brentq(lambda h: cap_volume(h) - frac * v, 0.0, 2.0 * R)
 
 
-def build(cells: float, comm=MPI.COMM_WORLD, gravity_form: str = GRAVITY_FORM):
-    """Mesh, DEM sphere, projection, penalty, two-phase flow and the coupled stepper."""
+def build(cells: float, comm=MPI.COMM_WORLD, gravity_form: str = GRAVITY_FORM,
+          dim: int = 2):
+    """Mesh, DEM sphere, projection, penalty, two-phase flow and the coupled stepper
+    (dim 2: axisymmetric; dim 3: the quarter tank of :func:`build_3d`)."""
+    if dim == 3:
+        return build_3d(cells, comm, gravity_form)
     h = 2.0 * R / cells
     level = DEPTH
     domain = mesh.tank((R_TANK, DEPTH + AIR), h=4.0 * h, level=level, axisymmetric=True,
@@ -103,6 +140,40 @@ def build(cells: float, comm=MPI.COMM_WORLD, gravity_form: str = GRAVITY_FORM):
     flow.set_initial(measures.cell_fractions(flow.vof.faces, lambda r, z: z < level))
     return domain, ResolvedCoupling(solver, projection, penalty, flow,
                                     rho_fluid=PHASES.rho_water)
+
+
+def build_3d(cells: float, comm=MPI.COMM_WORLD, gravity_form: str = GRAVITY_FORM,
+             half_width: float | None = None):
+    """The 3-D case on a quarter tank [0, L] x [0, L] x [0, DEPTH + AIR], the sphere's
+    centre on the edge x = y = 0: free slip on the symmetry planes x = 0 and y = 0
+    (and the far walls and bottom), open top; the coupling completes the quarter's
+    forces, enclosed mass and water volumes by their mirror images (``mirror``,
+    fedem.coupling.forces), the DEM moves the whole sphere. L = half_width or
+    L_3D. Mesh: h = 2R / cells within 1.5 R of the sphere, 2 h in the +-0.5 R band
+    around the still level out to Q3D_BAND from the axis, 4 h elsewhere."""
+    h = 2.0 * R / cells
+    level = DEPTH
+    L = half_width or L_3D
+    band = min(Q3D_BAND, L)
+    domain = mesh.tank((L, L, DEPTH + AIR), h=4.0 * h, level=level, comm=comm, refine=[
+        mesh.InBox(lo=(0.0, 0.0, level - 1.5 * R), hi=(1.5 * R, 1.5 * R, level + 1.5 * R),
+                   h=h, grow=Q3D_GROW * R),
+        mesh.InBox(lo=(0.0, 0.0, level - 0.5 * R), hi=(band, band, level + 0.5 * R),
+                   h=2.0 * h, grow=R)])
+    conditions = [fluid.FreeSlip(tag=t) for t in ("left", "front", "right", "back", "bottom")]
+    conditions.append(fluid.OpenTop(tag="top"))
+    clumps = dem.ClumpSet.from_templates(dem.sphere(R), [[0.0, 0.0, level + RELEASE * R]],
+                                         density=RHO_S)
+    solver = dem.DEM(clumps, dem.Material(E=1e7, nu=0.3, e=0.5, mu=0.3),
+                     gravity=(0.0, 0.0, -G))
+    projection = Projection(domain, clumps)
+    penalty = Penalty(projection)
+    flow = TwoPhase(domain, conditions, gravity=(0.0, 0.0, -G), phases=PHASES,
+                    penalty=penalty, inertia="energy", gravity_form=gravity_form,
+                    petsc=Q3D_PETSC, time_stepping=TimeStepping(cfl=Q3D_CFL))
+    flow.set_initial(measures.level_fractions(flow.vof.faces, level))
+    return domain, ResolvedCoupling(solver, projection, penalty, flow,
+                                    rho_fluid=PHASES.rho_water, mirror=(0, 1))
 
 
 def damped_fit(t: np.ndarray, z: np.ndarray) -> dict:
@@ -129,19 +200,29 @@ def damped_fit(t: np.ndarray, z: np.ndarray) -> dict:
             "decrement_fit": float(lam * 2.0 * math.pi / abs(w))}
 
 
-def level_far(cp: ResolvedCoupling, z_c: float) -> float:
+def level_far(cp: ResolvedCoupling, z_c: float, dim: int = 2) -> float:
     """Still-water level (m) that the water outside the sphere would fill, flat, around
-    the sphere at height z_c: pi R_tank^2 L - V_sub(L) = V_outside."""
+    the sphere at height z_c: A L - V_sub(L) = V_outside, A the tank's plan area
+    (pi R_tank^2; 3-D: (2 L_3D)^2, the quarter tank completed by its mirror images
+    as the coupling's water volumes are)."""
     _, outside = cp.water_volumes()
-    return brentq(lambda L: math.pi * R_TANK**2 * L - cap_volume(L - z_c + R) - outside,
-                  0.0, DEPTH + AIR)
+    area = math.pi * R_TANK**2 if dim == 2 else (2.0 * L_3D) ** 2
+    return brentq(lambda L: area * L - cap_volume(L - z_c + R) - outside, 0.0, DEPTH + AIR)
+
+
+def _refresh_lu(cp: ResolvedCoupling) -> None:
+    """3-D: keep the LU preconditioner of an earlier step while GMRES converges within
+    Q3D_MAX_ITS iterations, refactor on the next step otherwise."""
+    ksp = cp.fluid.ksp
+    ksp.getPC().setReusePreconditioner(ksp.getIterationNumber() <= Q3D_MAX_ITS)
 
 
 def run(cells: float = 8, *, t_end: float = T_END, log_every: int = 50,
-        comm=MPI.COMM_WORLD, gravity_form: str = GRAVITY_FORM) -> dict:
-    """Release the sphere and record its heave; returns a dict of results (SI)."""
+        comm=MPI.COMM_WORLD, gravity_form: str = GRAVITY_FORM, dim: int = 2) -> dict:
+    """Release the sphere and record its heave; returns a dict of results (SI).
+    dim 2: axisymmetric; 3: the quarter tank (build_3d)."""
     tic = time.perf_counter()
-    domain, cp = build(cells, comm, gravity_form)
+    domain, cp = build(cells, comm, gravity_form, dim)
     setup_s = time.perf_counter() - tic
     clumps, flow = cp.dem.clumps, cp.flow
     v_in0, v_out0 = cp.water_volumes()
@@ -149,6 +230,8 @@ def run(cells: float = 8, *, t_end: float = T_END, log_every: int = 50,
     tic = time.perf_counter()
     while cp.t < t_end - 1e-12:
         s = cp.step()
+        if dim == 3:
+            _refresh_lu(cp)
         track.append((s.t, clumps.x[0, 2], clumps.v[0, 2]))
         if log_every and s.step % log_every == 0 and comm.rank == 0:
             print(f"  step {s.step:5d}  t {s.t:.3f} s  dt {s.dt:.2e} s  CFL {s.cfl:.2f}  "
@@ -158,14 +241,15 @@ def run(cells: float = 8, *, t_end: float = T_END, log_every: int = 50,
     track = np.array(track)
     fit = damped_fit(track[:, 0], track[:, 1])
     v_in, v_out = cp.water_volumes()
-    L = level_far(cp, fit["z_eq"])
+    L = level_far(cp, fit["z_eq"], dim)
     draft = L - (fit["z_eq"] - R)
     ref = draft_reference()
     cells_total = domain.mesh.topology.index_map(domain.mesh.topology.dim).size_global
     dofs = cp.fluid.n_dofs
     w = cp.wall_s
     return {
-        "cells_per_d": cells, "cells": cells_total, "dofs": dofs, "steps": cp.step_count,
+        "dim": dim, "cells_per_d": cells, "cells": cells_total, "dofs": dofs,
+        "steps": cp.step_count,
         "wall_s": wall_s, "setup_s": setup_s, "track": track, **fit,
         "level_far": L, "draft": draft, "draft_ref": ref, "error": abs(draft / ref - 1.0),
         "water_inside": v_in, "water_outside": v_out,
@@ -185,7 +269,8 @@ def plot(r: dict, path: Path) -> Path:
 
     t, z = r["track"][:, 0], r["track"][:, 1]
     fig, ax = plt.subplots(figsize=(8, 4))
-    ax.plot(t, (z - DEPTH) / R, label=f"fedem, {r['cells_per_d']:g} cells/d")
+    case = "3-D quarter tank" if r.get("dim", 2) == 3 else "axisymmetric"
+    ax.plot(t, (z - DEPTH) / R, label=f"fedem, {case}, {r['cells_per_d']:g} cells/d")
     z_ref = r["level_far"] + R - r["draft_ref"]
     ax.axhline((z_ref - DEPTH) / R, color="k", ls="--", lw=0.8,
                label="equilibrium (Archimedes, draft 0.9992 R)")
@@ -208,11 +293,13 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--level", choices=list(LEVELS), default="quick")
     ap.add_argument("--cells", type=float, default=None, help="cells per diameter")
+    ap.add_argument("--dim", type=int, choices=(2, 3), default=2,
+                    help="2: axisymmetric; 3: quarter tank with mirror symmetry")
     a = ap.parse_args(argv)
     cells = a.cells or LEVELS[a.level]["cells"]
-    r = run(cells)
+    r = run(cells, dim=a.dim)
     if MPI.COMM_WORLD.rank == 0:
-        png = plot(r, RESULTS / f"floating_sphere_{cells:g}.png")
+        png = plot(r, RESULTS / f"floating_sphere_{'3d_' if a.dim == 3 else ''}{cells:g}.png")
         print(f"{r['cells']} cells, {r['steps']} steps, {r['wall_s']:.1f} s wall; "
               f"T_d {r['T_d']:.4f} s, decrements {', '.join(f'{d:.3f}' for d in r['decrements'])}; "
               f"water drift {r['water_drift']:.1e}, into the sphere {r['water_inside_change']:.1e}")

@@ -37,6 +37,25 @@ Axisymmetric meshes: the integrals run over the revolution (2 pi int r dA)
 and only the axial force is non-zero; planar meshes: per metre of depth,
 as the disc's mass. Units SI: N and N m, world frame, torque about the
 centre of mass.
+
+Symmetry (``mirror``): a mesh that holds only a half or a quarter of a
+mirror-symmetric flow (symmetry planes through the bodies' centres, free
+slip on them) carries only that share of each body, so the sums above are
+a half or a quarter. With ``mirror`` = the world axes normal to those
+planes, every integral is completed by its mirror images before use: a
+reflection across the plane normal to e_k flips the k-th component of a
+vector (forces, momenta, first moments) and all but the k-th of a
+pseudovector (torques, angular momenta), and masses double; so per plane
+F_k = 0 and the others double, and with two planes all torques vanish. The
+body is the whole body in the DEM (its full mass and inertia): this keeps
+contacts, gravity, the virtual mass (the completed enclosed mass) and the
+stability watch as in a full domain, where carrying a quarter body in the
+DEM would have to scale each of them. The forces the planes cancel are
+exactly zero, so a body released on them stays there. Measured
+(tests/unit/test_coupling_symmetry.py, 6 cells per diameter): a sphere held in
+still water feels 41.0934 N in the quarter tank, 41.0918 N in the full one,
+rho g V = 41.0920 N; a floating one held at its draft in a quarter water/air
+tank its weight to -6e-5.
 """
 
 from __future__ import annotations
@@ -64,9 +83,13 @@ class HydroForces:
     ``torque`` (nc, 3) and the parts ``penalty_force``, ``inertia_force``,
     ``buoyancy`` (nc, 3), N; ``enclosed_mass`` (nc,) int rho beta, kg (per metre
     planar), the mass of the fluid the solver carries inside each body.
+    mirror: world axes (0 = x, 1 = y, 2 = z) normal to the symmetry planes
+    the mesh is cut along (module docstring); every clump's centre must lie on
+    them, i.e. on that boundary of the mesh. Not with axisymmetric meshes
+    (they already revolve).
     """
 
-    def __init__(self, penalty, fluid):
+    def __init__(self, penalty, fluid, mirror=()):
         self.penalty, self.fluid = penalty, fluid
         proj = penalty.projection
         self.projection = proj
@@ -75,6 +98,7 @@ class HydroForces:
         self.gdim = g = msh.geometry.dim
         self.axisymmetric = penalty.axisymmetric
         self.nc = proj.clumps.n_clumps
+        self.mirror = self._check_mirror(tuple(int(k) for k in mirror), msh, proj.clumps)
         rho, beta = fluid.rho, penalty.beta
         f = penalty.density(fluid.u_penalised, rho, fluid.dt_c, fluid.mu)
         q = rho * beta * fluid.u  # momentum density of the enclosed fluid
@@ -120,6 +144,43 @@ class HydroForces:
         self.buoyancy, g_torque = self._weight(first, mass)
         self.force = self.buoyancy.copy()
         self.torque = -g_torque
+
+    def _check_mirror(self, mirror, msh, clumps) -> tuple:
+        """The mirror axes, checked: distinct, in the mesh's dimensions, not
+        axisymmetric, and each clump centre on the mesh's boundary plane normal to
+        each (the symmetry plane through the body). Collective."""
+        if not mirror:
+            return ()
+        if self.axisymmetric:
+            raise ValueError("mirror: an axisymmetric mesh already holds the whole body")
+        if len(set(mirror)) != len(mirror) or not all(0 <= k < self.gdim for k in mirror):
+            raise ValueError(f"mirror axes must be distinct in 0..{self.gdim - 1}, "
+                             f"got {mirror!r}")
+        x = msh.geometry.x[:, :self.gdim]
+        lo = self.comm.allreduce(x.min(axis=0) if len(x) else np.full(self.gdim, np.inf),
+                                 op=MPI.MIN)
+        hi = self.comm.allreduce(x.max(axis=0) if len(x) else np.full(self.gdim, -np.inf),
+                                 op=MPI.MAX)
+        tol = 1e-9 * float(np.max(hi - lo))
+        for k in mirror:
+            c = clumps.x[:, k]
+            if not (np.all(np.abs(c - lo[k]) <= tol) or np.all(np.abs(c - hi[k]) <= tol)):
+                raise ValueError(f"mirror: clump centres must lie on the mesh's boundary "
+                                 f"plane x[{k}] = {lo[k]:g} or {hi[k]:g} (the symmetry "
+                                 f"plane), got x[{k}] = {c.tolist()}")
+        return mirror
+
+    def _mirrored(self, a: np.ndarray, kind: str = "vector") -> np.ndarray:
+        """a (nc, ...) completed by its images across the mirror planes: "vector"
+        (nc, k <= 3, mesh axes = world axes), "pseudo" (nc, 3) or "scalar" (nc,)."""
+        for k in self.mirror:
+            if kind == "scalar":
+                a = 2.0 * a
+                continue
+            image = a.copy()
+            image[:, k] = -image[:, k]
+            a = a + (-image if kind == "pseudo" else image)
+        return a
 
     def _sums(self) -> np.ndarray:
         """(nc, n_comp) per-clump integrals over the owned cells of all ranks."""
@@ -190,6 +251,14 @@ class HydroForces:
             self._half = (self._world(s[:, k:k + g]),
                           self._world(s[:, k + g:k + g + nr], True))
         self.enclosed_mass = s[:, -1].copy()
+        if self.mirror:
+            v, ps = (lambda a: self._mirrored(a)), (lambda a: self._mirrored(a, "pseudo"))
+            pen, mom, first = v(pen), v(mom), v(first)
+            ang, t_pen = ps(ang), ps(t_pen)
+            mass = self._mirrored(mass, "scalar")
+            self.enclosed_mass = self._mirrored(self.enclosed_mass, "scalar")
+            if self.energy:
+                self._half = (v(self._half[0]), ps(self._half[1]))
         return pen, mom, ang, t_pen, first, mass
 
     def _weight(self, first, mass):

@@ -74,12 +74,16 @@ class ResolvedCoupling:
     benchmarks.coupling_stability maps where it is needed);
     rho_fluid: the fluid density (kg/m^3; water's) the stability message quotes the
     density ratio against (the virtual mass itself is the enclosed fluid's).
+    mirror: world axes normal to the symmetry planes a half or quarter domain is
+    cut along through the bodies (fedem.coupling.forces, HydroForces); the
+    forces, the enclosed mass and :meth:`water_volumes` are then the whole
+    flow's, and the DEM holds the whole bodies.
     ``wall_s`` accumulates the wall time of each stage (dem, projection,
     fluid, forces) so the projection's share of a step can be reported.
     """
 
     def __init__(self, dem, projection, penalty, flow, *, body_cfl: float = 0.5,
-                 virtual_mass: float = 1.0, rho_fluid: float = 1000.0):
+                 virtual_mass: float = 1.0, rho_fluid: float = 1000.0, mirror=()):
         self.dem, self.projection, self.penalty, self.flow = dem, projection, penalty, flow
         self.fluid = getattr(flow, "fluid", flow)
         if not body_cfl > 0.0:
@@ -87,7 +91,7 @@ class ResolvedCoupling:
         if virtual_mass < 0.0:
             raise ValueError(f"virtual_mass must be >= 0, got {virtual_mass!r}")
         self.body_cfl = float(body_cfl)
-        self.forces = HydroForces(penalty, self.fluid)
+        self.forces = HydroForces(penalty, self.fluid, mirror=mirror)
         c = dem.clumps
         # the clumps' own mass and inertia: the step augments the live arrays, then restores
         self.mass = c.mass.copy()
@@ -118,9 +122,10 @@ class ResolvedCoupling:
 
     def water_volumes(self) -> tuple[float, float]:
         """Water volume inside and outside the bodies (m^3; m^2 per metre planar,
-        revolved on axisymmetric meshes): sum_K V_K alpha_K beta_K and its complement,
-        over all ranks, so water lost into (or out of) the bodies cannot hide in the
-        total. Two-phase flows only. Collective."""
+        revolved on axisymmetric meshes, completed by the mirror images with
+        ``mirror``): sum_K V_K alpha_K beta_K and its complement, over all ranks,
+        so water lost into (or out of) the bodies cannot hide in the total.
+        Two-phase flows only. Collective."""
         vof = getattr(self.flow, "vof", None)
         if vof is None:
             raise ValueError("water_volumes: the flow has no VOF (one-phase fluid)")
@@ -133,6 +138,8 @@ class ResolvedCoupling:
         inside = float(np.dot(water, beta))
         total = float(water.sum())
         inside, total = self.fluid.comm.allreduce(np.array([inside, total]), op=MPI.SUM)
+        if self.forces.mirror:
+            inside, total = (2.0 ** len(self.forces.mirror)) * np.array([inside, total])
         return float(inside), float(total - inside)
 
     def state(self) -> dict:
