@@ -139,7 +139,7 @@ def mix(materials, *, restitution: dict | None = None, friction: dict | None = N
     return PairTable(E_star, G_star, damping_ratio(e), mu, e, mu_r)
 
 
-@inline
+@njit
 def hertz_mindlin_s(delta, vn, vt0, vt1, vt2, n0, n1, n2, s0, s1, s2, R_star, m_star, E_star,
                     G_star, beta, mu, dt):
     """Hertz-Mindlin force of one contact, all scalars (the kernel of
@@ -208,12 +208,14 @@ def hertz_mindlin(delta, vn, vt, n, shear, R_star, m_star, E_star, G_star, beta,
     return fn, ft0, ft1, ft2, energy
 
 
-@inline
+@njit
 def contact_force(p, n, delta, w, s, R_star, m_star, E_star, G_star, beta, mu, dt, x, v, c,
                   mu_r, o):
     """Force and torque of one contact on a clump c, over scalars and 3-tuples
     of scalars (no arrays: a call that passes arrays costs more than this
-    arithmetic; under 30 arguments, so numba can inline it).
+    arithmetic). Not inlined: inlining it and hertz_mindlin_s tripled the DEM's
+    compile time (95 -> 294 CPU s on a fresh cache) and ran no faster (N = 10000
+    spheres, 1 thread: 17.9 M sphere-steps/s called, 15.4-17.2 M inlined).
 
     x m, v m/s and c rad/s are the centre, velocity and angular velocity of
     clump c. The contact point p m is the middle of the overlap, n the unit normal
