@@ -3,7 +3,7 @@
 Scene demos/scenes/landslide.toml (2-D planar quick variant): 130 three-disc
 rock clumps of 2650 kg/m^3 are released in a heap above a 45 degree bank,
 run down it into still water h = 0.25 m deep and push out an impulse wave
-that eight gauges along the reservoir record.
+that 18 gauges along the reservoir (every 0.1 m) record.
 
 Reference: Heller & Hager (2010; VAW-Mitteilung 211, demos/reference/
 heller_hager_2010_impulse_waves.csv), the 2-D near-field maximum wave
@@ -28,17 +28,25 @@ resolved one. Outputs (ParaView fields, bodies, series.csv) go to out/landslide.
 Run: python demos/landslide.py [--end T] [--out DIR]; it draws the gauge
 records to benchmarks/results/landslide_gauges.png.
 
-Status (issue #6, not done): the run stops at t = 0.49-0.55 s, when the first
-grains reach the water, with the coupling's one-line message (a grain's
-hydrodynamic acceleration oscillates and grows to ~1e4 m/s^2 within 6 steps;
-virtual mass 0, 1 and 3 alike, so it is not the light-body instability, and
-the linear penalty weight and share-weighted cells of several grains do not
-change it; the
-fluid CFL holds dt at 3e-4 s by then, ~15 m/s in the 1 cm cells, against the
-grains' 2.4 m/s). The
-slide's descent through air and the still water before impact are tested
-(tests/unit/test_simulation.py); the Heller & Hager comparison below has not
-been reached yet.
+Two things made the run reach its end (it stopped at t = 0.51 s, then 0.62 s,
+when the first grains were under water):
+- A cell several grains share has no rigid motion; the penalty now holds it
+  linearly (chi = beta, fedem.coupling.forcing), not 1000 times harder towards
+  a mean motion its neighbours' targets contradict.
+- Sub-cell grains drive the fluid of whole cells, several times their own
+  volume, so the explicit exchange needs more inertia on the grain's side: the
+  scene sets numerics.virtual_mass = 3 (1 oscillated and grew at 0.62 s).
+The fluid CFL holds dt near 3e-4 s after impact: the air leaving the cavity
+behind the slide runs at 10-15 m/s in the 1 cm cells, against the grains'
+2.4 m/s. The slide's descent through air and the still water before impact are
+tested (tests/unit/test_simulation.py); the whole run is this script.
+Measured (2 ranks on a machine loaded with two other jobs; 2171 steps, 2748 s,
+so the issue's 10 minutes are not met yet): impact at t = 0.62 s, V_s 1.43 m/s,
+s 13.9 cm, 47.6 kg/m, bulk density 607 kg/m^3; F 0.91, S 0.55, M 0.76, P 0.56,
+all inside the validity ranges; a_M 7.78 cm (at X = 2.9) against Heller &
+Hager's 7.00 cm: 11 %. (Serially, with 8 gauges to t = 1.2 s: 7.62 against
+7.42 cm, 2.8 %, the one near-field gauge at X = 3.4.) On 2 ranks the water
+volume drifted by -1.5e-7 against -7e-14 serially: not explained yet.
 """
 
 from __future__ import annotations
@@ -54,7 +62,7 @@ from mpi4py import MPI
 from scipy.spatial import ConvexHull
 
 from fedem.scene import Scene
-from fedem.simulation import Simulation
+from fedem.simulation import RunStopped, Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "demos" / "scenes" / "landslide.toml"
@@ -146,7 +154,10 @@ def main(argv=None) -> dict:
     x_shore = (y_top - h) / math.tan(math.radians(alpha))  # where the bank meets the water
     tic = time.perf_counter()
     sim = Landslide(scene.validate(), a.out)
-    result = sim.run()
+    try:
+        result = sim.run()
+    except RunStopped as e:  # the run's one-line message, its last checkpoint kept
+        raise SystemExit(str(e)) from None
     wall = time.perf_counter() - tic
     slide = slide_at_impact(sim, alpha, y_top)
     hh = impulse_product(slide, h, alpha)
@@ -196,8 +207,12 @@ def main(argv=None) -> dict:
             or "none"))
         print(f"max wave amplitude in the near field a_M = {a_sim * 100:.2f} cm against "
               f"{hh['a_M'] * 100:.2f} cm (Heller & Hager): error {100 * err:.1f} %; {png}")
+    msh = sim.domain.mesh
+    cells = msh.topology.index_map(msh.topology.dim).size_global
+    res = f"h {p['h_surface'] * 100:g} cm at the surface, {p['h'] * 100:g} cm elsewhere"
     return {**result, "wall_s": wall, **slide, **hh, "a_sim": a_sim, "error": err,
-            "outside": outside}
+            "outside": outside, "cells": cells, "dofs": sim.flow.fluid.n_dofs,
+            "resolution": f"{res} ({cells} cells)"}
 
 
 if __name__ == "__main__":
