@@ -41,8 +41,12 @@ within 0.3 %), group speed c_g = g / (2 omega) = 0.86 m/s; leaving the
 waterline at r = R they are back from the nearest far wall (the mirror images
 make it a 2 L square tank) after 2 (L - R) / c_g = 3.6 s, past the crests of
 the three oscillations analysed (t ~ 0, 1.15, 2.3, 3.45 s). The longer, faster
-components of the release transient come back earlier, weakened by the
-1/sqrt(r) spreading of 3-D waves. One step's LU costs ~20 s on one core
+components of the release transient come back earlier (a 2 s wave, c_g = 1.6 m/s,
+after 2 s), weakened by the 1/sqrt(r) spreading of 3-D waves. Measured (quick,
+317 steps, 26 min on one loaded core): crests 0.100, 0.074, 0.033, 0.032 R, so
+decrements 0.31, 0.82, 0.04: the first is clean, the drop to the crest at
+2.3 s and the flat one after it look disturbed, likely by those early returns
+(a wider tank would tell; not run). One step's LU costs ~20 s on one core
 (42.5k dofs), so an earlier step's LU preconditions GMRES (Q3D_PETSC), and
 dt follows the CFL target Q3D_CFL = 1 (0.011 s) rather than 0.5.
 Run: python demos/floating_sphere.py --level quick|full [--cells N] [--dim 3];
