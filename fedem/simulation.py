@@ -330,13 +330,6 @@ class Flow:
             _set_scalars(self.vof, ("t", "volume0"), "vof", arrays)
 
 
-#: below this many spheres the DEM runs on one numba thread: a threaded step pays
-#: ~0.1 ms of parallel-region overhead (measured with the cores shared: one disc
-#: 175 us a step on 2 threads, 7 us on 1; benchmarks/dem_deposition gains from
-#: threads only from ~10^4 spheres). Any thread count gives the same bits.
-DEM_THREADS_MIN_SPHERES = 5000
-
-
 #: azimuthal segments of the revolved DEM walls of an axisymmetric scene: the
 #: outer wall is a 16-gon (inscribed radius 0.981 R), where a body on the axis
 #: never reaches; horizontal walls, which it does reach, are exact
@@ -405,14 +398,15 @@ def build_dem(scene: Scene, domain, dt: float, clumps=None, materials=None,
     by default), with the whole mesh boundary as its walls (one wall material: the
     first body's; revolved about the axis in axisymmetric scenes), sub-step dt /
     dem_substeps. On several ranks (each replicates the DEM, the ranks fill the
-    cores) and for small scenes it runs on one thread."""
+    cores) it runs on one thread; small scenes run on one anyway
+    (fedem.dem.solver.THREADS_MIN_SPHERES)."""
     import numba
 
     from .dem import DEM
 
     if clumps is None:
         clumps, materials = scene_clumps(scene)
-    if comm.size > 1 or clumps.n_spheres < DEM_THREADS_MIN_SPHERES:
+    if comm.size > 1:
         numba.set_num_threads(1)
     g = np.zeros(3)
     g[: scene.gdim] = scene.g
