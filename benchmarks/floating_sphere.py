@@ -46,7 +46,7 @@ def one(level: str, dim: int = 2) -> dict:
     lv = LEVELS[level]
     r = case.run(lv["cells"], log_every=0 if dim == 2 else 25, dim=dim)
     if MPI.COMM_WORLD.rank == 0:
-        case.plot(r, RESULTS / f"floating_sphere_{'3d_' if dim == 3 else ''}{lv['cells']:g}.png")
+        case.plot(r, case.png_path(RESULTS, lv['cells'], dim))
     return {
         "case": "floating_sphere" if dim == 2 else "floating_sphere_3d", "level": level, "dim": dim,
         "resolution": f"{lv['cells']} cells/d",

@@ -117,6 +117,20 @@ def draft_reference() -> float:
     return brentq(lambda h: cap_volume(h) - frac * v, 0.0, 2.0 * R)
 
 
+def sphere_dem(level: float):
+    """The DEM sphere (clumps, solver), its centre RELEASE R above `level` (m) on the
+    world z axis: the body of both the axisymmetric and the 3-D case."""
+    clumps = dem.ClumpSet.from_templates(dem.sphere(R), [[0.0, 0.0, level + RELEASE * R]],
+                                         density=RHO_S)
+    return clumps, dem.DEM(clumps, dem.Material(E=1e7, nu=0.3, e=0.5, mu=0.3),
+                           gravity=(0.0, 0.0, -G))
+
+
+def png_path(directory: Path, cells: float, dim: int = 2) -> Path:
+    """Where the z(t) plot of a run goes: floating_sphere_N.png (3-D: _3d_N)."""
+    return Path(directory) / f"floating_sphere_{'3d_' if dim == 3 else ''}{cells:g}.png"
+
+
 def build(cells: float, comm=MPI.COMM_WORLD, gravity_form: str = GRAVITY_FORM,
           dim: int = 2):
     """Mesh, DEM sphere, projection, penalty, two-phase flow and the coupled stepper
@@ -133,10 +147,7 @@ def build(cells: float, comm=MPI.COMM_WORLD, gravity_form: str = GRAVITY_FORM,
                                       h=2.0 * h, grow=R)])
     conditions = [fluid.FreeSlip(tag="left"), fluid.FreeSlip(tag="right"),
                   fluid.FreeSlip(tag="bottom"), fluid.OpenTop(tag="top")]
-    clumps = dem.ClumpSet.from_templates(dem.sphere(R), [[0.0, 0.0, level + RELEASE * R]],
-                                         density=RHO_S)
-    solver = dem.DEM(clumps, dem.Material(E=1e7, nu=0.3, e=0.5, mu=0.3),
-                     gravity=(0.0, 0.0, -G))
+    clumps, solver = sphere_dem(level)
     projection = Projection(domain, clumps)
     penalty = Penalty(projection)
     flow = TwoPhase(domain, conditions, gravity=(0.0, -G), phases=PHASES, penalty=penalty,
@@ -166,10 +177,7 @@ def build_3d(cells: float, comm=MPI.COMM_WORLD, gravity_form: str = GRAVITY_FORM
                    h=2.0 * h, grow=R)])
     conditions = [fluid.FreeSlip(tag=t) for t in ("left", "front", "right", "back", "bottom")]
     conditions.append(fluid.OpenTop(tag="top"))
-    clumps = dem.ClumpSet.from_templates(dem.sphere(R), [[0.0, 0.0, level + RELEASE * R]],
-                                         density=RHO_S)
-    solver = dem.DEM(clumps, dem.Material(E=1e7, nu=0.3, e=0.5, mu=0.3),
-                     gravity=(0.0, 0.0, -G))
+    clumps, solver = sphere_dem(level)
     projection = Projection(domain, clumps)
     penalty = Penalty(projection)
     flow = TwoPhase(domain, conditions, gravity=(0.0, 0.0, -G), phases=PHASES,
@@ -303,7 +311,7 @@ def main(argv=None) -> dict:
     cells = a.cells or LEVELS[a.level]["cells"]
     r = run(cells, dim=a.dim)
     if MPI.COMM_WORLD.rank == 0:
-        png = plot(r, RESULTS / f"floating_sphere_{'3d_' if a.dim == 3 else ''}{cells:g}.png")
+        png = plot(r, png_path(RESULTS, cells, a.dim))
         print(f"{r['cells']} cells, {r['steps']} steps, {r['wall_s']:.1f} s wall; "
               f"T_d {r['T_d']:.4f} s, decrements {', '.join(f'{d:.3f}' for d in r['decrements'])}; "
               f"water drift {r['water_drift']:.1e}, into the sphere {r['water_inside_change']:.1e}")
