@@ -143,8 +143,9 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--end", type=float, default=None, help="simulated time (s)")
     ap.add_argument("--out", default=str(ROOT / "out" / "landslide"))
+    ap.add_argument("--scene", default=str(SCENE), help="a variant of the scene file")
     a = ap.parse_args(argv)
-    scene = Scene.from_toml(SCENE)
+    scene = Scene.from_toml(a.scene)
     if a.end is not None:
         import dataclasses
         scene = dataclasses.replace(scene, time=dataclasses.replace(scene.time, end=a.end))
@@ -152,13 +153,16 @@ def main(argv=None) -> dict:
     h, alpha = scene.phases.initial.level, p["ramp_angle"]
     y_top = p["ramp_length"] * math.sin(math.radians(alpha))
     x_shore = (y_top - h) / math.tan(math.radians(alpha))  # where the bank meets the water
-    tic = time.perf_counter()
+    tic, cpu0 = time.perf_counter(), time.process_time()
     sim = Landslide(scene.validate(), a.out)
     try:
         result = sim.run()
     except RunStopped as e:  # the run's one-line message, its last checkpoint kept
         raise SystemExit(str(e)) from None
     wall = time.perf_counter() - tic
+    # CPU seconds of the busiest rank: what the wall time is on an idle machine with a
+    # core per rank (our runs often shared the cores)
+    cpu = MPI.COMM_WORLD.allreduce(time.process_time() - cpu0, op=MPI.MAX)
     slide = slide_at_impact(sim, alpha, y_top)
     hh = impulse_product(slide, h, alpha)
     g = scene.output.gauges[0]
@@ -197,7 +201,8 @@ def main(argv=None) -> dict:
         png = RESULTS / "landslide_gauges.png"
         fig.savefig(png, dpi=110)
         plt.close(fig)
-        print(f"{result['steps']} steps, {wall:.0f} s wall, reason {result['reason']}")
+        print(f"{result['steps']} steps, {wall:.0f} s wall ({cpu:.0f} CPU s on the busiest of "
+              f"{MPI.COMM_WORLD.size} ranks), reason {result['reason']}")
         print(f"slide at impact (t = {slide['t_impact']:.3f} s): V_s {slide['V_s']:.2f} m/s, "
               f"s {slide['s'] * 100:.1f} cm, bulk {slide['bulk_area'] * 1e4:.0f} cm^2/m, "
               f"{slide['mass']:.1f} kg/m, rho_bulk {slide['rho_bulk']:.0f} kg/m^3")
@@ -210,7 +215,7 @@ def main(argv=None) -> dict:
     msh = sim.domain.mesh
     cells = msh.topology.index_map(msh.topology.dim).size_global
     res = f"h {p['h_surface'] * 100:g} cm at the surface, {p['h'] * 100:g} cm elsewhere"
-    return {**result, "wall_s": wall, **slide, **hh, "a_sim": a_sim, "error": err,
+    return {**result, "wall_s": wall, "cpu_s": cpu, **slide, **hh, "a_sim": a_sim, "error": err,
             "outside": outside, "cells": cells, "dofs": sim.flow.fluid.n_dofs,
             "resolution": f"{res} ({cells} cells)"}
 

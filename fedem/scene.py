@@ -37,7 +37,8 @@ TOML layout (every key optional unless marked; kinds are tagged by ``kind``)::
                                   # spacing) | random (region, count, seed)
     [time]                        # end (required), cfl, dt_min, dt_max, dt (fixed)
     [numerics]                    # degree, vof_sharpening, vof_cfl, kappa, virtual_mass,
-                                  # dem_substeps, dem_dt_safety, min_cells_per_diameter, petsc
+                                  # dem_substeps, dem_dt_safety, min_cells_per_diameter, petsc,
+                                  # reuse_lu
     [output]                      # interval, fields, bodies, tracks,
                                   # [[output.gauges]] (name, points | start, end, n)
 
@@ -225,13 +226,15 @@ class Boundary:
 @dataclass(frozen=True, kw_only=True)
 class Time:
     """end (s); adaptive dt from the CFL target within [dt_min, dt_max] (s), or a
-    fixed `dt` (s)."""
+    fixed `dt` (s); air_cfl: water/air scenes, the CFL target in cells of air alone
+    (>= cfl; default cfl; fedem.vof.two_phase)."""
 
     end: float
     cfl: float = 0.5
     dt_min: float = 1e-8
     dt_max: float = 1e-2
     dt: float | None = None
+    air_cfl: float | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -243,7 +246,10 @@ class Numerics:
     0 = off); dem_substeps: DEM steps per step of a dry scene (in a fluid the
     coupling picks them, below dem_dt_safety x Rayleigh); dem_dt_safety:
     allowed fraction of the Rayleigh step; min_cells_per_diameter: the
-    coarsest mesh accepted for a body; petsc: {momentum|pressure|correction: {option: value}}."""
+    coarsest mesh accepted for a body; petsc: {momentum|pressure|correction: {option: value}};
+    reuse_lu: water/air scenes: the GMRES iterations up to which an earlier step's LU
+    stays the preconditioner of the monolithic solve (0: a new LU every step;
+    fedem.fluid.coupled)."""
 
     degree: int = 2
     vof_sharpening: float = 2.5
@@ -254,6 +260,7 @@ class Numerics:
     dem_dt_safety: float = 0.2
     min_cells_per_diameter: float = MIN_CELLS_PER_DIAMETER
     petsc: dict = field(default_factory=dict)
+    reuse_lu: int = 0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -463,7 +470,9 @@ class Scene:
         if self.two_phase:  # fedem.vof.two_phase runs the monolithic solver
             # with bodies TwoPhase takes the energy-stable inertia (fedem.vof.two_phase)
             inertia = "energy-stable BDF1" if self.bodies else "BDF2"
-            line += f" | monolithic Taylor-Hood P2/P1 ({inertia}, grad-div)"
+            lu = (f"GMRES on an LU kept up to {n.reuse_lu} iterations" if n.reuse_lu
+                  else "a new LU each step")
+            line += f" | monolithic Taylor-Hood P2/P1 ({inertia}, grad-div, {lu})"
         elif self.phases.fluid:
             line += f" | IPCS P{n.degree}/P{n.degree - 1}"
         hint = self.hint()
@@ -1100,6 +1109,12 @@ def _check_settings(scene: Scene, geo: Geometry) -> None:
             raise SceneError(f"time.{k}", f"must be > 0, got {getattr(t, k)!r}")
     if t.dt_min > t.dt_max:
         raise SceneError("time.dt_min", f"{t.dt_min:g} s exceeds time.dt_max = {t.dt_max:g} s")
+    if t.air_cfl is not None:
+        if not t.air_cfl >= t.cfl:
+            raise SceneError("time.air_cfl", f"must be >= time.cfl = {t.cfl:g} (the target "
+                             f"in water), got {t.air_cfl!r}")
+        if not scene.two_phase:
+            raise SceneError("time.air_cfl", "applies to water/air scenes only")
     if n.degree < 2:
         raise SceneError("numerics.degree", f"must be >= 2 (Taylor-Hood P2/P1 or higher), "
                          f"got {n.degree}")
@@ -1112,6 +1127,12 @@ def _check_settings(scene: Scene, geo: Geometry) -> None:
     if not n.virtual_mass >= 0:
         raise SceneError("numerics.virtual_mass", f"must be >= 0 (0 = off), got "
                          f"{n.virtual_mass!r}")
+    if n.reuse_lu < 0:
+        raise SceneError("numerics.reuse_lu", f"must be >= 0 (0 = a new LU every step), got "
+                         f"{n.reuse_lu!r}")
+    if n.reuse_lu and not scene.two_phase:
+        raise SceneError("numerics.reuse_lu", "applies to water/air scenes only (the "
+                         "monolithic solver); set numerics.petsc for one phase")
     if n.vof_sharpening < 0:
         raise SceneError("numerics.vof_sharpening", f"must be >= 0 (0 = off), got "
                          f"{n.vof_sharpening!r}")

@@ -256,7 +256,8 @@ class Flow:
             self.solver = TwoPhase(domain, conds, gravity=scene.g, time_stepping=ts,
                                    phases=Phases(rho_water=water.rho, rho_air=air.rho,
                                                  mu_water=water.mu, mu_air=air.mu),
-                                   sharpening=thinc, vof_cfl=n.vof_cfl, penalty=penalty)
+                                   sharpening=thinc, vof_cfl=n.vof_cfl, penalty=penalty,
+                                   reuse_lu=n.reuse_lu, air_cfl=t.air_cfl)
             self.fluid, self.vof = self.solver.fluid, self.solver.vof
             self.solver.set_initial(initial_alpha(scene, self.vof.faces))
         else:
@@ -663,6 +664,9 @@ class Simulation:
 
         self._ck_step = self.step_count
         fields = self.flow.state() if self.flow is not None else {}
+        if self.flow is not None and self.flow.vof is not None:
+            # a kept LU is renewed here, as a restart's first step renews it: bit for bit
+            self.flow.fluid.refactor()
         dem = dem_state(self.dem) if self.dem is not None else None
         if self.coupling is not None:
             dem |= {f"coupling.{k}": v for k, v in self.coupling.state().items()}

@@ -7,8 +7,11 @@
 5. forces: the hydrodynamic force and torque for step n+1.
 
 dt is the flow's (CFL rule) and at most what keeps each body's travel in a
-step, |v| dt + |a| dt^2/2, below ``body_cfl`` h_min (a from the held force
-and gravity, which also bounds the first step out of rest); the
+step, |v| dt + |a| dt^2/2, below ``body_cfl`` h (a from the held force
+and gravity, which also bounds the first step out of rest; h the shortest
+edge of the cells the body covers, so a grain on a coarse bank is not held
+to the step of the finest cell elsewhere: the landslide's grains ran down
+3 cm cells at the 3.8 mm shortest edge's dt); the
 DEM sub-steps are dt / m with m the smallest count that keeps them under
 the DEM's critical step (dem.dt_safety x Rayleigh), or m = 1 in free flight
 (fedem.dem.DEM.free_flight: empty Verlet lists that stay valid over the
@@ -39,6 +42,7 @@ import numpy as np
 from mpi4py import MPI
 
 from .. import _dolfinx as dfx
+from .. import diagnostics
 from ..fluid.ipcs import SolverDivergedError
 from .forces import HydroForces
 
@@ -69,7 +73,8 @@ class ResolvedCoupling:
     fedem.coupling.Projection of dem.clumps; penalty: the
     fedem.coupling.Penalty given to the fluid; flow: the fluid solver (IPCS,
     CoupledNS) or a fedem.vof.TwoPhase built with that penalty.
-    body_cfl: largest body travel per step in units of the smallest cell;
+    body_cfl: largest body travel per step in units of the shortest edge of the
+    cells the body covers;
     virtual_mass: C_V of the light-body stabilisation (default 1, 0 = off;
     benchmarks.coupling_stability maps where it is needed);
     rho_fluid: the fluid density (kg/m^3; water's) the stability message quotes the
@@ -170,17 +175,26 @@ class ResolvedCoupling:
             f.enclosed_mass = state["enclosed_mass"].copy()
         self._virtual()
 
+    def clump_cell_size(self) -> np.ndarray:
+        """Per clump, the shortest edge (m) of the cells it covers (beta > 0), over all
+        ranks; h_min for a clump in no cell."""
+        pr, f = self.projection, self.fluid
+        h = np.full(self.dem.clumps.n_clumps, np.inf)
+        np.minimum.at(h, pr.pair_clump, f.h_cell[pr.pair_cell])
+        h = diagnostics.global_min(self.fluid.comm, h)
+        return np.where(np.isfinite(h), h, f.h_min)
+
     def next_dt(self) -> float:
-        """The flow's dt, limited so that no body travels more than body_cfl h_min
-        in a step, |v| dt + |a| dt^2 / 2 <= body_cfl h_min, a the acceleration
-        of the held force and gravity (s)."""
+        """The flow's dt, limited so that no body travels more than body_cfl h in a
+        step, |v| dt + |a| dt^2 / 2 <= body_cfl h, a the acceleration of the held
+        force and gravity, h the shortest edge of the cells it covers (s)."""
         dt = self.flow.next_dt()
         c = self.dem.clumps
         if c.n_clumps:
             v = np.linalg.norm(c.v, axis=1)
             a = np.linalg.norm(self.forces.force / self.mass[:, None] + self.dem.gravity,
                                axis=1)
-            s = self.body_cfl * self.fluid.h_min
+            s = self.body_cfl * self.clump_cell_size()
             # the positive root of a/2 dt^2 + v dt - s = 0, per clump
             lim = 2.0 * s / (v + np.sqrt(v * v + 2.0 * a * s))
             dt = min(dt, float(lim.min()))

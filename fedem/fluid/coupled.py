@@ -30,8 +30,19 @@ Why monolithic and not the IPCS splitting: with a density jump the
 variable-coefficient projection is only approximate and its pressure comes
 from accumulated increments; the saddle-point solve has neither problem. The
 linear system is factorised by MUMPS every step (reassembled: rho, mu, u^n
-change), with no splitting error, affordable in 2-D; 3-D scenes will
-need a block preconditioner (not built yet).
+change), with no splitting error, affordable in 2-D. With ``reuse_lu`` = N
+an earlier step's factorisation preconditions GMRES instead and is renewed
+after a step that needed more than N iterations: the matrix changes little
+from step to step, so a stale LU leaves a few iterations (each a pair of
+triangular solves) where a new one costs a factorisation. It pays where the
+matrix changes slowly: the 3-D floating sphere, whose 42k-dof LU costs ~20 s.
+Not in the landslide: grains and the surface move through cells every step,
+a one-step-old LU needed 20-60 iterations, slower than the 0.38 s new LU of
+its 44k dofs (2-D factorisations are cheap). A step whose GMRES fails
+with a stale LU is solved again with a new one. ``refactor()`` forces a new
+LU on the next step (fedem.simulation calls it at every checkpoint, so that a
+restarted run, whose first LU is new, continues bit for bit). 3-D scenes
+will need a block preconditioner (not built yet).
 
 Boundary conditions: NoSlip, FreeSlip on axis-aligned planes (normal
 component fixed), Outlet and OpenTop as the natural traction
@@ -75,6 +86,11 @@ from . import bcs as bcmod
 from .ipcs import IPCS, SolverDivergedError, StepInfo, TimeStepping
 
 LU_OPTIONS = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+# GMRES on an earlier step's LU (reuse_lu): rtol 1e-10 of the preconditioned residual,
+# i.e. of the error in the solution once the LU is a fair inverse
+REUSE_OPTIONS = {"ksp_type": "gmres", "ksp_rtol": 1e-10, "ksp_atol": 0.0, "ksp_max_it": 200,
+                 "ksp_gmres_restart": 200, "pc_type": "lu",
+                 "pc_factor_mat_solver_type": "mumps"}
 
 
 class CoupledNS:
@@ -92,7 +108,9 @@ class CoupledNS:
     the interface and rho_ref (kg/m^3, the light phase): gravity enters as the force
     (rho - rho_ref) grad phi and the unknown is the reduced pressure
     P = p - rho_ref g.x - (rho - rho_ref)(g.x - phi) (``p_reduced``; ``p`` stays the
-    physical pressure), see fedem.vof.potential.
+    physical pressure), see fedem.vof.potential;
+    reuse_lu: GMRES iterations up to which an earlier step's LU stays the
+    preconditioner (0: a new factorisation every step, direct), see the module docstring.
     Exposes the same state and step interface as IPCS (u, p, t, step, next_dt, cfl).
     """
 
@@ -115,8 +133,12 @@ class CoupledNS:
     def __init__(self, domain, conditions, *, rho=1.0, mu=1e-3, gravity=None,
                  time_stepping: TimeStepping | None = None, petsc=None, degree=2,
                  rho_n=None, grad_div: float = 0.0, penalty=None, gravity_potential=None,
-                 backflow: float = 0.5, rho_gravity=None):
+                 backflow: float = 0.5, rho_gravity=None, reuse_lu: int = 0):
         msh = domain.mesh
+        if int(reuse_lu) != reuse_lu or reuse_lu < 0:
+            raise ValueError(f"reuse_lu must be an integer >= 0, got {reuse_lu!r}")
+        self.reuse_lu = int(reuse_lu)
+        self.lu_count = 0  # factorisations so far (reuse_lu: how often the LU was renewed)
         self.backflow = float(backflow)
         self.potential = gravity_potential  # (phi, rho_ref): gravity as an interfacial force
         self.penalty = penalty
@@ -300,7 +322,34 @@ class CoupledNS:
         prefix = f"fedem_ns{CoupledNS._count}_"
         self.A = dfx.fem_petsc.create_matrix(self.a_form)
         self.b = dfx.fem_petsc.create_vector(self.L_form)
-        self.ksp = make_ksp(self.comm, self.A, prefix, {**LU_OPTIONS, **(petsc or {})})
+        base = REUSE_OPTIONS if self.reuse_lu else LU_OPTIONS
+        self.ksp = make_ksp(self.comm, self.A, prefix, {**base, **(petsc or {})})
+        self._new_lu = True
+
+    def refactor(self) -> None:
+        """reuse_lu: factorise anew on the next step (a checkpoint calls it)."""
+        self._new_lu = True
+
+    def _linear_solve(self) -> None:
+        """Solve A w = b: a new LU each step, or (reuse_lu) GMRES on a kept one."""
+        x = dfx.petsc_vec(self.w)
+        if not self.reuse_lu:
+            self.lu_count += 1
+            self.ksp.solve(self.b, x)
+            return
+        pc = self.ksp.getPC()
+        for new in ((True,) if self._new_lu else (False, True)):
+            pc.setReusePreconditioner(not new)
+            # a new LU starts from zero (the answer then depends on A and b only, so a
+            # restart continues bit for bit); a kept one from the last solution
+            self.ksp.setInitialGuessNonzero(not new)
+            if new:
+                x.set(0.0)
+                self.lu_count += 1
+            self.ksp.solve(self.b, x)
+            if self.ksp.getConvergedReason() > 0:
+                break
+        self._new_lu = self.ksp.getIterationNumber() > self.reuse_lu
 
     def step(self, dt: float | None = None) -> StepInfo:
         """Advance one step of size dt (s; default from the time-stepping rule)."""
@@ -312,7 +361,7 @@ class CoupledNS:
         dfx.fem_petsc.assemble_matrix(A, self.a_form, self.bcs)
         A.assemble()
         self._assemble_rhs(self.b, self.L_form, self.a_form, self.bcs)
-        self.ksp.solve(self.b, dfx.petsc_vec(self.w))
+        self._linear_solve()
         if self.ksp.getConvergedReason() < 0:
             raise SolverDivergedError(
                 f"coupled solve failed at step {self.step_count}, t = {self.t:.6g} s "

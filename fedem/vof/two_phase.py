@@ -120,6 +120,9 @@ class Phases:
 
 DEFAULT_PHASES = Phases()
 DEFAULT_STEPPING = TimeStepping(cfl=0.5)
+# a cell of air alone, for the air's CFL target (air_cfl): THINC keeps the interface
+# within ~3 cells; below 0.05 (the issue's interface band) a cell is air or spray
+AIR_ALPHA = 0.05
 
 
 @dataclass
@@ -150,7 +153,10 @@ class TwoPhase:
     VOF is then advected with the penalised velocity and gravity acts inside bodies on
     ``rho_g`` (module docstring), and inertia defaults to "energy"; gravity_form: "volume"
     (rho g) or "interface" (the interfacial force on a reduced pressure, coupled
-    solver only; see the module docstring).
+    solver only; see the module docstring); reuse_lu: the coupled solver's GMRES
+    iterations up to which an earlier step's LU stays its preconditioner (0: a new LU
+    every step; fedem.fluid.coupled); air_cfl: the CFL target in cells of air alone
+    (alpha <= AIR_ALPHA; default the time stepping's cfl, as in water), see :meth:`next_dt`.
     """
 
     def __init__(self, domain, conditions, *, gravity, phases: Phases = DEFAULT_PHASES,
@@ -158,8 +164,15 @@ class TwoPhase:
                  sharpening: THINC | None = DEFAULT_SHARPENING, vof_cfl: float = 0.5,
                  alpha_inflow: dict | None = None, pressure: str = "variable",
                  solver: str = "coupled", inertia: str | None = None, grad_div: float = 0.1,
-                 petsc=None, penalty=None, gravity_form: str = "volume"):
+                 petsc=None, penalty=None, gravity_form: str = "volume", reuse_lu: int = 0,
+                 air_cfl: float | None = None):
         self.domain, self.phases = domain, phases
+        if air_cfl is not None and not air_cfl >= time_stepping.cfl:
+            raise ValueError(f"air_cfl must be >= the CFL target {time_stepping.cfl}, "
+                             f"got {air_cfl!r}")
+        self.air_cfl = air_cfl
+        if reuse_lu and solver != "coupled":
+            raise ValueError("reuse_lu applies to the coupled solver only")
         self.vof = Advection(domain, sharpening=sharpening, cfl=vof_cfl, inflow=alpha_inflow)
         V0 = self.vof.V
         if inertia is None:  # bodies in the free surface need the energy form (docstring)
@@ -193,7 +206,7 @@ class TwoPhase:
                                    grad_div=grad_div, penalty=penalty,
                                    gravity_potential=None if self.potential is None else
                                    (self.potential.phi, phases.rho_air),
-                                   rho_gravity=self.rho_g)
+                                   rho_gravity=self.rho_g, reuse_lu=reuse_lu)
         elif solver == "ipcs":
             rho_min = phases.rho_air if pressure == "constant" else None
             self.fluid = IPCS(domain, conditions, rho=self.rho, mu=self.mu, rho_min=rho_min,
@@ -263,10 +276,31 @@ class TwoPhase:
         and one step of dt_max out of rest (measured: 0.05 s in the dam break)
         leaves a state that blows up later at any CFL."""
         f = self.fluid
-        dt = f.next_dt()
+        dt = f.next_dt() if self.air_cfl is None else self._two_cfl_dt()
         if f.ts.dt is None and self.wave_speed > 0.0:
             dt = min(dt, f.ts.cfl * f.h_min / self.wave_speed)
         return dt
+
+    def _two_cfl_dt(self) -> float:
+        """The fluid's CFL rule with the target air_cfl in cells of air alone (alpha
+        <= AIR_ALPHA) and cfl elsewhere (s). Why: at 1/1000 of the water's density
+        the air's own motion hardly acts on the water, and the implicit, energy-stable
+        inertia stays stable above CFL 1, so fast air need not set dt. Measured in the
+        landslide: air leaving the cavity behind the plunging grains at 10 m/s in 8 mm
+        cells held dt at 8e-4 s, where water and interface cells allowed 1e-2 s. The
+        VOF sub-cycles on its own fluxes; the reported CFL stays the all-cell one."""
+        f, ts = self.fluid, self.fluid.ts
+        if ts.dt is not None:
+            return ts.dt
+        U = f.u.x.array.reshape(-1, f.gdim)
+        rate = np.sqrt(np.sum(U**2, axis=1))[f.vdofs].max(axis=1) / f.h_cell
+        air = self.vof.alpha.x.array[self._alpha_dofs[: len(rate)]] <= AIR_ALPHA
+        r = diagnostics.global_max(f.comm, [rate[~air].max(initial=0.0) / ts.cfl,
+                                            rate[air].max(initial=0.0) / self.air_cfl]).max()
+        dt = ts.dt_max if r == 0.0 else 1.0 / r
+        if f.dt_prev is not None:
+            dt = min(dt, ts.growth * f.dt_prev)
+        return float(np.clip(dt, ts.dt_min, ts.dt_max))
 
     def step(self, dt: float | None = None) -> TwoPhaseStep:
         """One coupled step of dt (s; default from :meth:`next_dt`)."""

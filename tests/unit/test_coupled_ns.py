@@ -81,3 +81,52 @@ def test_backflow_term_makes_open_boundaries_energy_stable():
     E = np.array(E)
     print("kinetic energy", E[0], "->", E[-1])
     assert np.all(np.diff(E) <= 1e-12 * E[0])
+
+
+def test_kept_lu_solves_the_same_steps_as_a_new_one():
+    """reuse_lu: GMRES on an earlier step's LU gives the direct solve's velocities with
+    fewer factorisations than steps. Each solve is within GMRES's 1e-10 of the error;
+    15 steps of a collapsing water column at density ratio 1000 (the VOF feeding back
+    on the density) amplify that to 1.6e-8 of the speed: 1e-7 is the bound."""
+    from fedem.vof.measures import cell_fractions
+    from fedem.vof.two_phase import TwoPhase
+
+    dom = mesh.tank((0.2, 0.12), 0.01)
+    conds = [fluid.FreeSlip(tag=t) for t in ("left", "right", "bottom", "top")]
+    runs = []
+    for reuse in (0, 20):
+        s = TwoPhase(dom, conds, gravity=(0.0, -G), reuse_lu=reuse,
+                     time_stepping=fluid.TimeStepping(dt=2e-3))
+        s.set_initial(cell_fractions(s.vof.faces, lambda x, y: (x < 0.05) & (y < 0.1)))
+        for _ in range(15):
+            s.step()
+        runs.append(s)
+    direct, kept = runs
+    speed = np.abs(direct.fluid.u.x.array).max()
+    assert speed > 0.1  # the column is collapsing: the matrix changes every step
+    assert np.abs(kept.fluid.u.x.array - direct.fluid.u.x.array).max() < 1e-7 * speed
+    assert direct.fluid.lu_count == 15 and kept.fluid.lu_count < 15
+
+
+def test_air_cfl_lets_fast_air_take_a_longer_step_than_water():
+    """air_cfl: the CFL target of cells of air alone. Still water under air blowing at
+    8 m/s: the step is cfl h / u of the air's fastest cell with the one target, air_cfl /
+    cfl times longer with the two (below the start-up gravity-wave limit, 3.6e-3 s
+    here); water moving as fast keeps the water's target."""
+    from fedem.vof.measures import level_fractions
+    from fedem.vof.two_phase import TwoPhase
+
+    dom = mesh.tank((0.2, 0.12), 0.01, level=0.05)
+    conds = [fluid.FreeSlip(tag=t) for t in ("left", "right", "bottom", "top")]
+    ts = fluid.TimeStepping(cfl=0.5, dt_max=1.0)
+    dts = {}
+    for air_cfl in (None, 2.5):
+        for moving in ("air", "both"):
+            s = TwoPhase(dom, conds, gravity=(0.0, -G), time_stepping=ts, air_cfl=air_cfl)
+            s.set_initial(level_fractions(s.vof.faces, 0.05), hydrostatic=False,
+                          u0=lambda x, m=moving: np.stack(
+                              [np.where((x[1] > 0.07) | (m == "both"), 8.0, 0.0), 0 * x[1]]))
+            dts[air_cfl, moving] = s.next_dt()
+    assert dts[2.5, "air"] == pytest.approx(5.0 * dts[None, "air"], rel=1e-12)
+    assert dts[None, "air"] == pytest.approx(0.5 * 0.01 / 8.0, rel=0.5)  # h ~ 0.01
+    assert dts[2.5, "both"] == pytest.approx(dts[None, "both"], rel=1e-12)

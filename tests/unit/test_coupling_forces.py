@@ -221,3 +221,27 @@ def test_floating_body_feels_the_outside_level_not_its_dragged_water(gravity_for
     print(gravity_form, forces.force[0, 2], archimedes, restoring, flow.max_speed())
     assert err < 0.01 * restoring
     assert flow.max_speed() < 1e-8
+
+
+def test_body_travel_per_step_is_measured_in_its_own_cells():
+    """The bound on a body's travel in a step is half the shortest edge of the cells it
+    covers, not of the finest cell anywhere: a disc moving at 1 m/s through 3 cm cells
+    of a tank refined to ~3 mm far from it steps 0.5 h / v (its first step, from the
+    speed and the held force with gravity: |v| dt + |a| dt^2/2 = 0.5 h)."""
+    dom = tank((1.0, 1.0), 0.03, refine=[NearPoints(points=((0.1, 0.1),), h=0.003,
+                                                     radius=0.02, grow=0.05)])
+    clumps = body(2, False, density=2 * RHO, v=[[1.0, 0.0, 0.0]])
+    proj = Projection(dom, clumps)
+    pen = Penalty(proj)
+    f = IPCS(dom, walls(2, False), rho=RHO, mu=1e-3, gravity=(0.0, -G), penalty=pen,
+             time_stepping=TimeStepping(cfl=0.5, dt_max=1.0))
+    solver = dem.DEM(clumps, dem.Material(E=1e7, nu=0.3, e=0.5, mu=0.3),
+                     gravity=(0.0, -G, 0.0))
+    cp = ResolvedCoupling(solver, proj, pen, f)
+    h = cp.clump_cell_size()[0]
+    covered = proj.pair_cell[proj.pair_clump == 0]
+    assert h == pytest.approx(f.h_cell[covered].min(), rel=1e-12)
+    assert h > 5 * f.h_min  # the fine cells are far away
+    s = 0.5 * h
+    a = np.linalg.norm(cp.forces.force[0] / cp.mass[0] + solver.gravity)
+    assert cp.next_dt() == pytest.approx(2 * s / (1.0 + math.sqrt(1.0 + 2 * a * s)), rel=1e-12)

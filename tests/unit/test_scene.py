@@ -194,6 +194,10 @@ BAD = [
     ("P1/P1 asked for", edit(dam_break(), "numerics.degree", 1), "numerics.degree", ">= 2"),
     ("unknown PETSc solver", edit(dam_break(), "numerics.petsc", {"momentm": {"ksp_type": "cg"}}),
      "numerics.petsc.momentm", "did you mean 'momentum'"),
+    ("an air CFL below the water's", edit(dam_break(), "time.air_cfl", 0.1), "time.air_cfl",
+     ">= time.cfl"),
+    ("a kept LU without the water/air solver", edit(dry_grains(), "numerics.reuse_lu", 20),
+     "numerics.reuse_lu", "water/air scenes only"),
 ]
 
 

@@ -170,11 +170,18 @@ def test_dry_restart_is_bit_for_bit(tmp_path):
 
 
 # ---------------------------------------------------------------------------- water/air
-def test_two_phase_restart_is_bit_for_bit(tmp_path):
+@pytest.mark.parametrize("reuse_lu", [0, 20])
+def test_two_phase_restart_is_bit_for_bit(tmp_path, reuse_lu):
+    """Also with the LU kept over steps (numerics.reuse_lu): a checkpoint renews it as a
+    restart's first step does, so the restarted run takes the same Krylov steps."""
     full, half = tmp_path / "full", tmp_path / "half"
-    run(dam(0.04), full)
-    run(dam(0.02), half)
-    run(dam(0.04), half, restart=half)
+
+    def case(end):
+        return dam(end) | {"numerics": {"reuse_lu": reuse_lu}}
+
+    run(case(0.04), full)
+    run(case(0.02), half)
+    run(case(0.04), half, restart=half)
     ck = assert_same_checkpoints(full / "checkpoint", half / "checkpoint")
     assert ck.step > 10 and ck.fields["fluid.dt_prev"] > 0  # BDF2 history restored
     cf, rf = timeseries.read(full / "series.csv")
