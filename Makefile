@@ -5,6 +5,8 @@ PY := .venv/bin/python
 export XDG_CACHE_HOME := $(CURDIR)/.cache
 export VTK_DEFAULT_OPENGL_WINDOW := vtkEGLRenderWindow
 LEVEL ?= quick
+# the main demo runs on 2 ranks (mpirun refuses root unless told)
+MPIRUN := mpirun $(if $(filter 0,$(shell id -u)),--allow-run-as-root) -n 2
 
 .PHONY: setup demo test lint bench clean
 
@@ -12,7 +14,7 @@ setup:
 	@bash scripts/setup.sh
 
 demo: setup
-	$(PY) demos/dfg_cylinder.py --level $(LEVEL)
+	$(MPIRUN) $(PY) demos/landslide.py
 
 test: setup
 	$(PY) -m pytest -q tests

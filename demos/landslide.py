@@ -25,8 +25,9 @@ coupling (fedem.coupling) and the VOF (fedem.vof.TwoPhase, energy-stable
 inertia with bodies); the quick variant's grains span only 0.5-1.3 cells, so
 their drag in water is what the projection of sub-cell bodies gives, not a
 resolved one. Outputs (ParaView fields, bodies, series.csv) go to out/landslide.
-Run: python demos/landslide.py [--end T] [--out DIR]; it draws the gauge
-records to benchmarks/results/landslide_gauges.png.
+Run: mpirun -n 2 python demos/landslide.py [--end T] [--out DIR] [--scene FILE]
+(`make demo`; serially without mpirun); it draws the gauge records to
+benchmarks/results/landslide_gauges.png.
 
 Two things made the run reach its end (it stopped at t = 0.51 s, then 0.62 s,
 when the first grains were under water):
@@ -36,17 +37,23 @@ when the first grains were under water):
 - Sub-cell grains drive the fluid of whole cells, several times their own
   volume, so the explicit exchange needs more inertia on the grain's side: the
   scene sets numerics.virtual_mass = 3 (1 oscillated and grew at 0.62 s).
-The fluid CFL holds dt near 3e-4 s after impact: the air leaving the cavity
-behind the slide runs at 10-15 m/s in the 1 cm cells, against the grains'
-2.4 m/s. The slide's descent through air and the still water before impact are
-tested (tests/unit/test_simulation.py); the whole run is this script.
-Measured (2 ranks on a machine loaded with two other jobs; 2171 steps, 2748 s,
-so the issue's 10 minutes are not met yet): impact at t = 0.62 s, V_s 1.43 m/s,
-s 13.9 cm, 47.6 kg/m, bulk density 607 kg/m^3; F 0.91, S 0.55, M 0.76, P 0.56,
-all inside the validity ranges; a_M 7.78 cm (at X = 2.9) against Heller &
-Hager's 7.00 cm: 11 %. (Serially, with 8 gauges to t = 1.2 s: 7.62 against
-7.42 cm, 2.8 %, the one near-field gauge at X = 3.4.) On 2 ranks the water
-volume drifted by -1.5e-7 against -7e-14 serially: not explained yet.
+The time step: the fluid's CFL target is 1 in water and interface cells and 5
+in cells of air alone (time.air_cfl): the air leaving the cavity behind the
+plunging grains runs at 10-15 m/s in the 1 cm cells and, held to CFL 0.5, set
+dt near 3e-4 s for the whole wave (2171 steps); the grains' travel per step is
+measured in the cells they cover. The slide's descent through air and the
+still water before impact are tested (tests/unit/test_simulation.py); the
+whole run is this script and `python -m benchmarks.landslide`.
+Measured with this scene (2 ranks, machine shared with other jobs): 688
+steps, 651 s wall (~325 CPU s a rank); impact at t = 0.60 s, V_s 1.65 m/s,
+s 7.7 cm, 47.6 kg/m; F 1.05, S 0.31, M 0.76, P 0.48, all inside the validity
+ranges; a_M 6.74 cm against Heller & Hager's 6.20 cm: 8.7 %. Serially (python -m
+benchmarks.landslide): 696 steps, 503 s wall, 354 CPU s; a_M 6.72 against 6.07 cm,
+10.6 %. The grains' run
+is chaotic: runs that differ only in dt (CFL 0.5 and 1) gave a_M/a_HH of
+7.78/7.00 (11 %) and 9.27/7.56 cm (23 %), the slide's thickness at impact
+moving between 7.7 and 14.9 cm, so one run's error is one sample of a spread
+of about +-15 %.
 """
 
 from __future__ import annotations

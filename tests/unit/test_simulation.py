@@ -484,3 +484,23 @@ def test_landslide_scene_heap_falls_freely_through_air(tmp_path):
     assert v[1] == pytest.approx(-G * sim.t, rel=8e-3)
     assert abs(v[0]) < 1e-3 * G * sim.t
     assert sim.flow.solver.max_speed("water") < 1e-3
+
+
+def test_python_api_at_the_top_level_runs_a_scene_file(tmp_path):
+    """`import fedem` loads no solver; fedem.run(path) is the run of fedem.Simulation:
+    the same time series, bit for bit (a dry pile, 0.02 s)."""
+    import fedem
+    from fedem.scene import dumps_toml
+
+    p = tmp_path / "pile.toml"
+    p.write_text(dumps_toml(pile(0.02)))
+    a = fedem.run(p, tmp_path / "a", progress=False)
+    b = fedem.Simulation(fedem.Scene.from_toml(p), tmp_path / "b", progress=False).run()
+    assert a["steps"] == b["steps"] > 0
+    ca, ra = timeseries.read(tmp_path / "a" / "series.csv")
+    cb, rb = timeseries.read(tmp_path / "b" / "series.csv")
+    assert ca == cb and np.array_equal(ra, rb)
+    r = subprocess.run([sys.executable, "-c", "import fedem, sys; "
+                        "print('dolfinx' in sys.modules or 'numba' in sys.modules)"],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.stdout.strip() == "False"

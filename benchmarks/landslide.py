@@ -1,0 +1,51 @@
+"""Landslide benchmark: the impulse wave of a granular slide against Heller & Hager.
+
+The run of demos/landslide.py (scene demos/scenes/landslide.toml, 2-D planar
+quick variant): JSON ``error`` = |a_M,sim / a_M,HH - 1|, the largest wave
+amplitude at the near-field gauges against Heller & Hager's (2010)
+a_M/h = 4/9 P^(4/5) of the slide's impulse product at impact; also the slide's
+V_s, thickness s, mass, bulk density, F, S, M, P, the parameters outside the
+relations' validity ranges, cells, steps and wall time. Target 30 %, our
+choice: the relation is an empirical fit through scattered laboratory data
+(the shipped reference gives no band, so this is not the paper's), and the
+quick variant's grains are sub-cell (see the demo).
+
+``python -m benchmarks.landslide [--level quick] [--np N]`` appends to
+benchmarks/results/landslide.csv and draws benchmarks/results/landslide_gauges.png.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "demos"))
+
+import landslide as case  # noqa: E402
+
+from benchmarks._common import parse as _parse  # noqa: E402
+from benchmarks._common import report  # noqa: E402
+
+LEVELS = {"quick": {"tol": 0.30}}
+
+
+def main(argv=None) -> dict:
+    a = parse(argv)
+    r = case.main(["--out", str(case.ROOT / "out" / "landslide_bench")])
+    keys = ("t_impact", "V_s", "s", "mass", "rho_bulk", "F", "S", "M", "D", "P",
+            "a_M", "x_M", "a_sim", "cells")
+    return report("landslide", {
+        "case": "landslide", "level": a.level, "resolution": r["resolution"],
+        "dofs": r["dofs"], "steps": r["steps"], "wall_s": round(r["wall_s"], 1),
+        "cpu_s": round(r["cpu_s"], 1), "ranks": case.MPI.COMM_WORLD.size,
+        "error": r["error"], "reference": "Heller & Hager (2010) a_M/h = 4/9 P^(4/5)",
+        "ok": bool(r["error"] <= LEVELS[a.level]["tol"]),
+        "outside_validity": sorted(r["outside"]), **{k: r[k] for k in keys}})
+
+
+def parse(argv=None):
+    return _parse("landslide", LEVELS, argv)
+
+
+if __name__ == "__main__":
+    main()
