@@ -107,6 +107,10 @@ def _run(args) -> int:
     _quiet_compiles()
     out, restart = _run_dirs(args)
     scene = Scene.from_toml(Path(args.scene))
+    if args.end is not None:  # a shorter (or, on restart, longer) run of the same scene
+        import dataclasses
+
+        scene = dataclasses.replace(scene, time=dataclasses.replace(scene.time, end=args.end))
     try:
         res = Simulation(scene, out, restart=restart, progress=not args.quiet).run()
     except RunStopped as e:
@@ -243,6 +247,8 @@ def main(argv=None) -> int:
     r.add_argument("--out", default=None,
                    help="output directory (default: the restarted run's, else out/<scene name>)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--end", type=float, default=None,
+                   help="simulated time to stop at (s; default the scene's time.end)")
     c = sub.add_parser("check", help="validate a scene file and print the model it builds")
     c.add_argument("scene", help="scene TOML file")
     b = sub.add_parser("bench", help="run a benchmark's levels, chart error against wall time")

@@ -1,4 +1,4 @@
-"""gmsh builders of the standard domains: tank, flume with a ramp, DFG channel.
+"""gmsh builders of the standard domains: tank, cylinder, flume with a ramp, DFG channel.
 
 Each returns a :class:`~fedem.mesh.domain.Domain` whose boundary tags carry
 names. Lengths in metres; `h` is the background element size and `refine`
@@ -98,6 +98,33 @@ def tank(size, h: float, refine=(), comm=MPI.COMM_WORLD, axisymmetric: bool = Fa
             groups = _tag_by_position(gdim - 1, rules)
             _finish(gdim, groups, "fluid", h, refine, list(rules))
         return from_model(comm, gdim, f"tank{tuple(size)}", axisymmetric)
+
+
+def cylinder(radius: float, height: float, h: float, refine=(), comm=MPI.COMM_WORLD,
+             quarter: bool = False):
+    """Upright 3-D cylinder r <= radius, 0 <= z <= height, axis x = y = 0; with quarter,
+    the sector x >= 0, y >= 0 only (a domain with two symmetry planes through the
+    axis: fedem.coupling's ``mirror=(0, 1)``).
+
+    Boundary tags: wall (the curved side), bottom, top (+ left: x = 0 and front:
+    y = 0 of the quarter, as in tank). Cells: "fluid".
+    """
+    if not (radius > 0.0 and height > 0.0):
+        raise ValueError(f"cylinder radius and height must be > 0, got {radius!r}, {height!r}")
+    eps = 1e-9 * max(radius, height)
+    with gmsh_session(comm) as root:
+        if root:
+            gmsh.model.occ.addCylinder(0, 0, 0, 0, 0, height, radius,
+                                       angle=0.5 * math.pi if quarter else 2.0 * math.pi)
+            gmsh.model.occ.synchronize()
+            rules = {"left": lambda x, y, z: quarter and abs(x) < eps,
+                     "front": lambda x, y, z: quarter and abs(y) < eps,
+                     "bottom": lambda x, y, z: abs(z) < eps,
+                     "top": lambda x, y, z: abs(z - height) < eps}
+            groups = _tag_by_position(2, rules, default="wall")
+            _finish(3, groups, "fluid", h, refine, ["wall", *rules])
+        return from_model(comm, 3, f"cylinder({radius}, {height}{', quarter' if quarter else ''})",
+                          False)
 
 
 def flume(*, length: float, height: float, ramp_angle: float, ramp_length: float,

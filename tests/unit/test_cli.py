@@ -1,8 +1,10 @@
-"""`fedem info` and `fedem mesh` as a user runs them."""
+"""`fedem info`, `fedem mesh` and `fedem run` as a user runs them."""
 
 import os
 import subprocess
 import sys
+
+import pytest
 
 from tests.conftest import ROOT
 
@@ -34,3 +36,21 @@ def test_mesh_bad_file_is_one_line_exit_2():
     assert r.returncode == 2
     assert "Traceback" not in r.stderr
     assert "missing.geo" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("name, end", [("dam_break", 0.005), ("grains", 0.01)])
+def test_fedem_run_on_a_demo_scene(tmp_path, name, end):
+    """`fedem run` on the shipped scenes the other tests do not run whole (the falling
+    sphere's and the landslide's are tests/unit/test_simulation.py's): --end shortens
+    the run, which writes its series, fields and a checkpoint at that time."""
+    from fedem.io import checkpoint, timeseries
+
+    r = subprocess.run([sys.executable, "-m", "fedem.cli", "run", f"demos/scenes/{name}.toml",
+                        "--end", str(end), "--out", str(tmp_path), "--quiet"],
+                       capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "done: t = " in r.stdout
+    cols, rows = timeseries.read(tmp_path / "series.csv")
+    t = rows[-1, 0]  # the first step that reaches end
+    assert end <= t < 1.1 * end and len(rows) >= 2
+    assert checkpoint.read(tmp_path / "checkpoint").t == t

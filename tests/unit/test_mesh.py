@@ -42,6 +42,24 @@ def test_tank_2d_and_3d_tags_and_walls():
     assert mesh.stats(d3)["q_min"] > 0.2
 
 
+@pytest.mark.parametrize("quarter", [False, True])
+def test_cylinder_tags_and_measures(quarter):
+    """Radius 0.1, height 0.3, h = 0.02: the symmetry planes are exact rectangles, the
+    flat ends and the volume polygonal (chords of the circle: error ~ (h/r)^2 / 6)."""
+    r, H = 0.1, 0.3
+    d = mesh.cylinder(r, H, 0.02, quarter=quarter)
+    part = 0.25 if quarter else 1.0
+    assert set(d.facet_names) == ({"wall", "bottom", "top"} | ({"left", "front"} if quarter
+                                                                else set()))
+    assert volume(d) == pytest.approx(part * math.pi * r**2 * H, rel=0.01)
+    assert area(d, "top") == pytest.approx(part * math.pi * r**2, rel=0.01)
+    assert area(d, "wall") == pytest.approx(part * 2 * math.pi * r * H, rel=0.01)
+    if quarter:
+        assert area(d, "left") == pytest.approx(r * H, rel=1e-12)
+        x = d.mesh.geometry.x
+        assert x[:, 0].min() == pytest.approx(0.0, abs=1e-12) and x[:, 1].min() > -1e-12
+
+
 def test_walls_are_closed_manifold_3d():
     """Every wall edge is shared by exactly two triangles: no gaps, no duplicates."""
     w = mesh.tank((1.0, 0.4, 0.5), 0.1).walls
