@@ -27,7 +27,8 @@ their drag in water is what the projection of sub-cell bodies gives, not a
 resolved one. Outputs (ParaView fields, bodies, series.csv) go to out/landslide.
 Run: mpirun -n 2 python demos/landslide.py [--end T] [--out DIR] [--scene FILE]
 (`make demo`; serially without mpirun); it draws the gauge records to
-benchmarks/results/landslide_gauges.png.
+benchmarks/results/landslide_gauges.png and pictures of the water and the grains
+at FRAMES to out/landslide/frames (montage: benchmarks/results/landslide_frames.png).
 
 Two things made the run reach its end (it stopped at t = 0.51 s, then 0.62 s,
 when the first grains were under water):
@@ -78,13 +79,35 @@ RESULTS = ROOT / "benchmarks" / "results"
 G, RHO_W = 9.81, 1000.0
 
 
-class Landslide(Simulation):
-    """The scene's Simulation, recording the slide's centroid each step (SI)."""
+FRAMES = (0.3, 0.5, 0.65, 0.8, 1.0, 1.2)  # s: the PNG sequence (out/.../frames)
 
-    def __init__(self, scene, out, **kw):
+
+class Landslide(Simulation):
+    """The scene's Simulation, recording the slide's centroid each step (SI) and a
+    picture of the water and the grains at each of `frames` (s) it passes."""
+
+    def __init__(self, scene, out, frames=FRAMES, **kw):
         super().__init__(scene, out, **kw)
         self.track = []  # (t, x_c, y_c, u_c, v_c)
         self.snap = None  # the grains at impact: (t, positions (n, 2), speeds)
+        from fedem import viz
+
+        problem = viz.offscreen_problem() if frames else None
+        if problem and self.comm.rank == 0:
+            print(f"landslide: no PNG sequence: {problem}", flush=True)
+        self.frames = [] if problem else sorted(f for f in frames if f > self.t)
+        self.pngs = []
+
+    def frame(self) -> None:
+        """The water fraction (alpha = 0.5 line) and the grains now (PNG; collective)."""
+        from fedem import viz
+
+        c = self.dem.clumps
+        png = viz.render_fields(self.flow.vof.alpha, self.out / "frames" / f"t{self.t:.3f}.png",
+                                scalar="alpha", clim=(0, 1), window_size=(1300, 560),
+                                bodies=(c.sphere_positions()[:, :2], c.radius),
+                                scalar_bar=False, title=f"t = {self.t:.2f} s")
+        self.pngs.append(png)
 
     def step(self) -> None:
         c = self.dem.clumps
@@ -96,6 +119,28 @@ class Landslide(Simulation):
         level = self.scene.phases.initial.level
         if self.snap is None and before >= level > xc[1]:
             self.snap = (self.t, c.sphere_positions()[:, :2].copy(), vc.copy())
+        while self.frames and self.t >= self.frames[0]:
+            self.frames.pop(0)
+            self.frame()
+
+
+def montage(pngs, out) -> Path:
+    """The PNG sequence as one picture, two frames a row (matplotlib)."""
+    import matplotlib.image as mpimg
+    import matplotlib.pyplot as plt
+
+    rows = (len(pngs) + 1) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(12, 2.5 * rows), squeeze=False)
+    for ax in axes.ravel():
+        ax.set_axis_off()
+    for ax, p in zip(axes.ravel(), pngs, strict=False):
+        im = mpimg.imread(p)
+        ax.imshow(im[int(0.06 * len(im)):])  # below the frame's own small title
+        ax.set_title(f"t = {float(Path(p).stem[1:]):.2f} s", fontsize=10)
+    fig.tight_layout(pad=0.2)
+    fig.savefig(out, dpi=130)
+    plt.close(fig)
+    return Path(out)
 
 
 def validity() -> dict:
@@ -217,6 +262,9 @@ def main(argv=None) -> dict:
         print("outside the validity ranges: " + (", ".join(
             f"{k} = {v:.3g} not in [{ranges[k][0]}, {ranges[k][1]}]" for k, v in outside.items())
             or "none"))
+        if sim.pngs:
+            print(f"PNG sequence: {sim.pngs[0].parent}; montage "
+                  f"{montage(sim.pngs, RESULTS / 'landslide_frames.png')}")
         print(f"max wave amplitude in the near field a_M = {a_sim * 100:.2f} cm against "
               f"{hh['a_M'] * 100:.2f} cm (Heller & Hager): error {100 * err:.1f} %; {png}")
     msh = sim.domain.mesh
