@@ -323,11 +323,18 @@ class CoupledNS:
         self.A = dfx.fem_petsc.create_matrix(self.a_form)
         self.b = dfx.fem_petsc.create_vector(self.L_form)
         base = REUSE_OPTIONS if self.reuse_lu else LU_OPTIONS
-        self.ksp = make_ksp(self.comm, self.A, prefix, {**base, **(petsc or {})})
+        self._ksp_args = (prefix, {**base, **(petsc or {})})
+        self.ksp = make_ksp(self.comm, self.A, *self._ksp_args)
         self._new_lu = True
 
     def refactor(self) -> None:
-        """reuse_lu: factorise anew on the next step (a checkpoint calls it)."""
+        """reuse_lu: a new solver, hence a new LU, on the next step (a checkpoint calls
+        it). New from scratch, as a restarted run's is: a numeric refactorisation alone
+        would keep the first step's MUMPS analysis (orderings and scalings chosen from
+        that step's values)."""
+        if self.reuse_lu:
+            self.ksp.destroy()
+            self.ksp = make_ksp(self.comm, self.A, *self._ksp_args)
         self._new_lu = True
 
     def _linear_solve(self) -> None:

@@ -115,13 +115,21 @@ NOT_STATE = ("vof.counters.wall_s", "dem._p_buf", "dem._p_f", "dem._p_ti", "dem.
              "dem._p_en")
 
 
-def assert_same_checkpoints(a, b, skip=NOT_STATE):
+def assert_same_checkpoints(a, b, skip=NOT_STATE, rtol=0.0):
+    """The two checkpoints hold the same state: bit for bit, or with rtol > 0 to that
+    relative tolerance of each array's largest value."""
     ca, cb = checkpoint.read(a), checkpoint.read(b)
     assert (ca.t, ca.step) == (cb.t, cb.step)
     for part in ("fields", "dem"):
         A, B = getattr(ca, part), getattr(cb, part)
         assert sorted(A) == sorted(B)
-        diff = [k for k in A if k not in skip and not np.array_equal(A[k], B[k], equal_nan=True)]
+
+        def same(x, y):
+            if not rtol or x.dtype.kind not in "fc":
+                return np.array_equal(x, y, equal_nan=True)
+            return np.allclose(x, y, rtol=0.0, atol=rtol * max(np.abs(x).max(initial=0), 1e-300))
+
+        diff = [k for k in A if k not in skip and not same(A[k], B[k])]
         assert not diff, f"{part} arrays differ after restart: {diff}"
     return ca
 
@@ -173,7 +181,12 @@ def test_dry_restart_is_bit_for_bit(tmp_path):
 @pytest.mark.parametrize("reuse_lu", [0, 20])
 def test_two_phase_restart_is_bit_for_bit(tmp_path, reuse_lu):
     """Also with the LU kept over steps (numerics.reuse_lu): a checkpoint renews it as a
-    restart's first step does, so the restarted run takes the same Krylov steps."""
+    restart's first step does, so the restarted run takes the same Krylov steps. Bit
+    for bit on DOLFINx 0.5; on Debian 13 (DOLFINx 0.9 and its PETSc) two identical runs
+    of GMRES on MUMPS's LU already differ by ~1e-15 before any restart (not the BLAS
+    or OpenMP thread counts: 1 thread each changes nothing), so there the restarted
+    state is held to 1e-9 of each field instead (but the flux correction's potential,
+    which is defined up to a constant in this closed tank: only its differences act)."""
     full, half = tmp_path / "full", tmp_path / "half"
 
     def case(end):
@@ -182,12 +195,20 @@ def test_two_phase_restart_is_bit_for_bit(tmp_path, reuse_lu):
     run(case(0.04), full)
     run(case(0.02), half)
     run(case(0.04), half, restart=half)
-    ck = assert_same_checkpoints(full / "checkpoint", half / "checkpoint")
+    from fedem._dolfinx import NEW_API
+
+    rtol = 1e-9 if reuse_lu and NEW_API else 0.0
+    skip = NOT_STATE + (("fluxes._psi",) if rtol else ())
+    ck = assert_same_checkpoints(full / "checkpoint", half / "checkpoint", skip, rtol)
     assert ck.step > 10 and ck.fields["fluid.dt_prev"] > 0  # BDF2 history restored
     cf, rf = timeseries.read(full / "series.csv")
     _, rh = timeseries.read(half / "series.csv")
-    common = np.isin(rh[:, 0], rf[:, 0])
-    assert np.array_equal(rh[common], rf)
+    if rtol:  # the rows at the full run's output times (equal to ~1e-15 there)
+        common = np.isclose(rh[:, None, 0], rf[None, :, 0], rtol=0, atol=1e-12).any(axis=1)
+        assert np.allclose(rh[common], rf, rtol=rtol, atol=1e-15)
+    else:
+        common = np.isin(rh[:, 0], rf[:, 0])
+        assert np.array_equal(rh[common], rf)
     drift = rf[:, cf.index("drift")]
     assert np.abs(drift).max() < 1e-12  # the VOF conserves water to round-off
     # XDMF on DOLFINx 0.5, VTX (.bp) on 0.9; the restart writes its own segment
