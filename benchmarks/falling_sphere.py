@@ -5,10 +5,11 @@ JSON ``error`` = |v_sim / v_ref - 1|, v_ref the Clift-Grace-Weber terminal
 velocity times Di Felice's (1996) wall factor. Levels are cells per
 diameter: quick 8 (target 5 %), c12 12, full 16 (target 2 %), c24 24;
 ``fedem bench falling_sphere --sweep`` runs them all and charts error
-against wall time. ``--case stokes`` runs the Re ~ 0.5 check instead.
+against wall time. ``--case stokes`` runs the Re ~ 0.5 check instead;
+``--dim 3`` the 3-D quarter cylinder (mirror symmetry) instead of r-z.
 
-``python -m benchmarks.falling_sphere [--level L] [--case seed|stokes] [--np N]``
-appends to benchmarks/results/falling_sphere.csv.
+``python -m benchmarks.falling_sphere [--level L] [--case seed|stokes] [--dim 2|3] [--np N]``
+appends to benchmarks/results/falling_sphere.csv and draws the track's PNG.
 """
 
 from __future__ import annotations
@@ -27,17 +28,27 @@ LEVELS = case.LEVELS
 
 
 def parse(argv=None):
-    return _parse("falling_sphere", LEVELS, argv, options=lambda ap: ap.add_argument(
-        "--case", choices=list(case.CASES), default="seed"))
+    def options(ap):
+        ap.add_argument("--case", choices=list(case.CASES), default="seed")
+        ap.add_argument("--dim", type=int, choices=(2, 3), default=2,
+                        help="2: axisymmetric; 3: the quarter cylinder")
+
+    return _parse("falling_sphere", LEVELS, argv, options=options)
 
 
 def main(argv=None) -> dict:
     a = parse(argv)
     lv = LEVELS[a.level]
-    r = case.run(a.case, lv["cells"], log_every=0)
+    r = case.run(a.case, lv["cells"], log_every=0, dim=a.dim)
     name = "falling_sphere" if a.case == "seed" else f"falling_sphere_{a.case}"
+    d3 = "_3d" if a.dim == 3 else ""
+    if case.MPI.COMM_WORLD.rank == 0:
+        from benchmarks import _common
+
+        _common.RESULTS.mkdir(parents=True, exist_ok=True)
+        case.plot(r, _common.RESULTS / f"falling_sphere_{a.case}{d3}_{lv['cells']:g}.png")
     return report(name, {
-        "case": f"falling_sphere_{a.case}", "level": a.level,
+        "case": f"falling_sphere_{a.case}{d3}", "level": a.level, "dim": a.dim,
         "resolution": f"{lv['cells']} cells/d", "cells": r["cells"], "dofs": r["dofs"],
         "steps": r["steps"], "wall_s": round(r["wall_s"], 2), "setup_s": round(r["setup_s"], 2),
         "error": r["error"], "v_sim": r["v_sim"], "v_ref": r["v_ref"],

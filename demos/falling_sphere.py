@@ -24,8 +24,13 @@ the DEM sphere moved by the hydrodynamic force of fedem.coupling.forces
 (penalty reaction + enclosed-fluid inertia + buoyancy), one coupled step
 at a time (fedem.coupling.resolved). The mesh is graded: h = d / N within
 1.5 d of the axis, 6 h outside.
-Run: python demos/falling_sphere.py --level quick|full [--case seed|stokes] [--cells N];
-it draws v(t) and z(t) to benchmarks/results/falling_sphere_CASE_N.png.
+3-D (--dim 3): the quarter of the cylinder x, y >= 0 with free slip on its two
+symmetry planes, the coupling completing the quarter's force by its mirror
+images; fine cells only within 0.65 d of the axis. Measured at 8 cells per d
+(36 053 tets, 347 steps, 1735 s wall on shared cores): 0.05952 m/s, -5.2 %
+(axisymmetric at 8: -4.3 %).
+Run: python demos/falling_sphere.py --level quick|full [--case seed|stokes] [--cells N]
+[--dim 2|3]; it draws v(t) and z(t) to benchmarks/results/falling_sphere_CASE[_3d]_N.png.
 """
 
 from __future__ import annotations
@@ -59,6 +64,9 @@ LEVELS = {  # cells per diameter near the axis; tol: the issue's 5 % quick, 2 % 
 }
 KAPPA, WEIGHT, VIRTUAL_MASS = 1.0, "blend", 1.0
 R_TANK = 12.5 * D  # container radius, m
+# 3-D: the fine cells reach 0.65 d from the axis (0.15 d, about one cell at 8 per d,
+# beyond the sphere): a box of 1.5 d as in 2-D would be 3x the cells (87k tets at 8)
+R3D_FINE = 0.65 * D
 WALL_DISTANCE = 3.0  # the run ends this many d above the bottom
 RESULTS = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
 
@@ -96,36 +104,50 @@ def reference(case: str = "seed", **override) -> dict:
 
 
 def build(case: str, cells: float, comm=MPI.COMM_WORLD, kappa: float = KAPPA,
-          virtual_mass: float = VIRTUAL_MASS, **override):
+          virtual_mass: float = VIRTUAL_MASS, dim: int = 2, **override):
     """Mesh, DEM sphere, projection, penalty, IPCS and the coupled stepper;
-    `override` replaces entries of CASES[case] (rho_p, z0, ...)."""
+    `override` replaces entries of CASES[case] (rho_p, z0, ...). dim 2: axisymmetric;
+    3: the quarter of the cylinder x, y >= 0 (mesh.cylinder), free slip on its two
+    symmetry planes through the axis and the coupling's mirror=(0, 1) completing the
+    quarter's force; h = d / cells within R3D_FINE of the axis, growing to 12 h over
+    2 d (6 h as in 2-D would be 2x the tets, most of them far from the sphere)."""
     c = {**CASES[case], **override}
     h = D / cells
     height = c["height"]
-    domain = mesh.tank((R_TANK, height), h=6.0 * h, axisymmetric=True, comm=comm,
-                       refine=[mesh.InBox(lo=(0.0, 0.0), hi=(1.5 * D, height), h=h,
-                                          grow=4.0 * D)])
-    conditions = [fluid.FreeSlip(tag="left"), fluid.NoSlip(tag="right"),
-                  fluid.NoSlip(tag="bottom"), fluid.NoSlip(tag="top")]
+    if dim == 3:
+        domain = mesh.cylinder(R_TANK, height, 12.0 * h, quarter=True, comm=comm, refine=[
+            mesh.InBox(lo=(0.0, 0.0, 2.0 * D), hi=(R3D_FINE, R3D_FINE, c["z0"] + 1.5 * D),
+                       h=h, grow=2.0 * D)])
+        conditions = [fluid.FreeSlip(tag="left"), fluid.FreeSlip(tag="front")] + [
+            fluid.NoSlip(tag=t) for t in ("wall", "bottom", "top")]
+        g, mirror = (0.0, 0.0, -G), (0, 1)
+    else:
+        domain = mesh.tank((R_TANK, height), h=6.0 * h, axisymmetric=True, comm=comm,
+                           refine=[mesh.InBox(lo=(0.0, 0.0), hi=(1.5 * D, height), h=h,
+                                              grow=4.0 * D)])
+        conditions = [fluid.FreeSlip(tag="left"), fluid.NoSlip(tag="right"),
+                      fluid.NoSlip(tag="bottom"), fluid.NoSlip(tag="top")]
+        g, mirror = (0.0, -G), ()
     clumps = dem.ClumpSet.from_templates(dem.sphere(0.5 * D), [[0.0, 0.0, c["z0"]]],
                                          density=c["rho_p"])
     solver = dem.DEM(clumps, dem.Material(E=1e7, nu=0.3, e=0.5, mu=0.3),
                      gravity=(0.0, 0.0, -G))
     projection = Projection(domain, clumps)
     penalty = Penalty(projection, kappa=kappa, weight=WEIGHT)
-    flow = IPCS(domain, conditions, rho=c["rho_f"], mu=c["mu"], gravity=(0.0, -G),
+    flow = IPCS(domain, conditions, rho=c["rho_f"], mu=c["mu"], gravity=g,
                 penalty=penalty, time_stepping=TimeStepping(cfl=c["cfl"], dt_max=0.02))
     flow.hydrostatic_pressure()
-    return domain, ResolvedCoupling(solver, projection, penalty, flow,
+    return domain, ResolvedCoupling(solver, projection, penalty, flow, mirror=mirror,
                                     virtual_mass=virtual_mass, rho_fluid=c["rho_f"])
 
 
 def run(case: str = "seed", cells: float = 8, *, log_every: int = 50, comm=MPI.COMM_WORLD,
-        kappa: float = KAPPA, virtual_mass: float = VIRTUAL_MASS):
-    """Release the sphere and track it; returns a dict of the results (SI)."""
+        kappa: float = KAPPA, virtual_mass: float = VIRTUAL_MASS, dim: int = 2):
+    """Release the sphere and track it; returns a dict of the results (SI).
+    dim 2: axisymmetric; 3: the quarter cylinder (build)."""
     c = CASES[case]
     tic = time.perf_counter()
-    domain, cp = build(case, cells, comm, kappa, virtual_mass)
+    domain, cp = build(case, cells, comm, kappa, virtual_mass, dim)
     setup_s = time.perf_counter() - tic
     clumps = cp.dem.clumps
     track = [(0.0, c["z0"], 0.0)]
@@ -143,9 +165,9 @@ def run(case: str = "seed", cells: float = 8, *, log_every: int = 50, comm=MPI.C
     v_sim = float(np.mean(v[tail]))
     ref = reference(case)
     fl = cp.fluid
-    cells_global = domain.mesh.topology.index_map(2).size_global
+    cells_global = domain.mesh.topology.index_map(dim).size_global
     dofs = fl.n_dofs
-    return {"case": case, "cells_per_d": cells, "cells": cells_global, "dofs": dofs,
+    return {"case": case, "dim": dim, "cells_per_d": cells, "cells": cells_global, "dofs": dofs,
             "steps": cp.step_count, "wall_s": wall_s, "setup_s": setup_s,
             "v_sim": v_sim, **ref, "error": abs(v_sim / ref["v_ref"] - 1.0),
             "re_sim": v_sim * D * c["rho_f"] / c["mu"], "t_end": float(t[-1]),
@@ -165,11 +187,14 @@ def plot(r: dict, path) -> None:
     a1.plot(t, -v * 1e3, label=f"fedem, {r['cells_per_d']:g} cells/d")
     a1.axhline(r["v_ref"] * 1e3, color="k", ls="--",
                label="drag curve x wall factor")
-    a1.set(xlabel="t (s)", ylabel="settling speed (mm/s)")
+    a1.set(xlabel="t (s)", ylabel="settling speed (mm/s)",
+           ylim=(0.0, 1.1e3 * max(r["v_ref"], float(np.max(-v)))))
     a1.legend(loc="lower right")
     a2.plot(t, z * 1e3)
     a2.set(xlabel="t (s)", ylabel="z of the centre (mm)")
-    fig.suptitle(f"falling sphere ({r['case']}): error {r['error']:.1%}, Re {r['re_sim']:.3g}")
+    where = "3-D quarter cylinder" if r.get("dim") == 3 else "axisymmetric"
+    fig.suptitle(f"falling sphere ({r['case']}, {where}): error {r['error']:.1%}, "
+                 f"Re {r['re_sim']:.3g}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -180,19 +205,22 @@ def main(argv=None):
     ap.add_argument("--level", choices=list(LEVELS), default="quick")
     ap.add_argument("--case", choices=list(CASES), default="seed")
     ap.add_argument("--cells", type=float, default=None, help="cells per diameter")
+    ap.add_argument("--dim", type=int, choices=(2, 3), default=2,
+                    help="2: axisymmetric; 3: the quarter cylinder")
     ap.add_argument("--kappa", type=float, default=KAPPA, help="penalty relaxation factor")
     ap.add_argument("--virtual-mass", type=float, default=VIRTUAL_MASS,
                     help="C_V of the light-body stabilisation")
     a = ap.parse_args(argv)
     cells = a.cells or LEVELS[a.level]["cells"]
-    r = run(a.case, cells, kappa=a.kappa, virtual_mass=a.virtual_mass)
+    r = run(a.case, cells, kappa=a.kappa, virtual_mass=a.virtual_mass, dim=a.dim)
     if MPI.COMM_WORLD.rank == 0:
-        print(f"falling sphere ({a.case}), {cells:g} cells per diameter, {r['cells']} cells, "
+        print(f"falling sphere ({a.case}, {'3-D quarter' if a.dim == 3 else 'axisymmetric'}), "
+              f"{cells:g} cells per diameter, {r['cells']} cells, "
               f"{r['steps']} steps, {r['wall_s']:.1f} s")
         print(f"terminal velocity {r['v_sim']:.5f} m/s (Re {r['re_sim']:.1f}); drag curve "
               f"{r['v_unbounded']:.5f} m/s x wall factor {r['wall_factor']:.4f} = "
               f"{r['v_ref']:.5f} m/s")
-        png = RESULTS / f"falling_sphere_{a.case}_{cells:g}.png"
+        png = RESULTS / f"falling_sphere_{a.case}{'_3d' if a.dim == 3 else ''}_{cells:g}.png"
         png.parent.mkdir(parents=True, exist_ok=True)
         plot(r, png)
         print(f"plot: {png}")
