@@ -68,6 +68,7 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from .. import _dolfinx as dfx
+from .. import diagnostics
 
 
 class HydroForces:
@@ -157,10 +158,12 @@ class HydroForces:
             raise ValueError(f"mirror axes must be distinct in 0..{self.gdim - 1}, "
                              f"got {mirror!r}")
         x = msh.geometry.x[:, :self.gdim]
-        lo = self.comm.allreduce(x.min(axis=0) if len(x) else np.full(self.gdim, np.inf),
-                                 op=MPI.MIN)
-        hi = self.comm.allreduce(x.max(axis=0) if len(x) else np.full(self.gdim, -np.inf),
-                                 op=MPI.MAX)
+        # buffer reductions (fedem.diagnostics): the pickled allreduce of arrays with MIN
+        # raised on one rank and left the other waiting
+        lo = diagnostics.global_min(self.comm, x.min(axis=0) if len(x)
+                                    else np.full(self.gdim, np.inf))
+        hi = diagnostics.global_max(self.comm, x.max(axis=0) if len(x)
+                                    else np.full(self.gdim, -np.inf))
         tol = 1e-9 * float(np.max(hi - lo))
         for k in mirror:
             c = clumps.x[:, k]

@@ -19,14 +19,11 @@ What theory guarantees, with the margins argued:
   centre stay small (2 deg; 0.05 R);
 - alpha within the issue's [-1e-3, 1 + 1e-3];
 - on 2 ranks the trajectory through the entry (to t = 0.26 s) is the serial
-  one to 1e-6 relative (the same mesh, partitioned; a direct solve). Opt-in
-  (FEDEM_SLOW=1): its 24 steps on 2 ranks ran over 11 minutes on this loaded
-  2-core machine (MUMPS with MPI ranks waiting on busy cores), past the
-  suite's budget.
+  one to 1e-6 relative (the same mesh, partitioned; a direct solve; measured
+  3e-11). It is also the first 2-rank run of a mirrored domain.
 """
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -70,17 +67,14 @@ def test_clump_drop_quick(quick):
 
 
 @pytest.mark.mpi
-@pytest.mark.slow
-@pytest.mark.skipif(os.environ.get("FEDEM_SLOW") != "1",
-                    reason="3-D on 2 ranks: over 11 min on a loaded 2-core machine; "
-                           "FEDEM_SLOW=1 runs it")
 def test_clump_drop_two_ranks_match_serial(quick):
     two = run_mpi(Path(__file__).parents[1] / "mpi" / "clump_drop_short.py", [SHORT], n=2)
     assert two["ranks"] == 2 and two["dofs"] == quick["dofs"]
     one = np.array(quick["track"])
     b = np.array(two["track"])
     a = one[: len(b)]
-    assert len(b) > 20 and np.allclose(a[:, 0], b[:, 0], rtol=1e-9, atol=0.0)
+    # the row's track is rounded to 1e-10: the same steps to 1e-9 s
+    assert len(b) > 20 and np.abs(a[:, 0] - b[:, 0]).max() <= 1e-9
     for k in (2, 3):  # z, w
         assert np.abs(a[:, k] - b[:, k]).max() <= 1e-6 * np.abs(a[:, k]).max(), k
     assert np.abs(a[:, 4] - b[:, 4]).max() <= 1e-6  # tilt, rad (of order 1e-4 here)
