@@ -35,7 +35,7 @@ TOML layout (every key optional unless marked; kinds are tagged by ``kind``)::
     placement = {kind = "one", position = [0.3, 0.2]}
                                   # one | list (positions) | lattice (origin, counts,
                                   # spacing) | random (region, count, seed)
-    [time]                        # end (required), cfl, dt_min, dt_max, dt (fixed)
+    [time]                        # end (required), cfl, dt_min, dt_max, dt (fixed), air_cfl
     [numerics]                    # degree, vof_sharpening, vof_cfl, kappa, virtual_mass,
                                   # dem_substeps, dem_dt_safety, min_cells_per_diameter, petsc,
                                   # reuse_lu
