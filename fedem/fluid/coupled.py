@@ -117,6 +117,7 @@ class CoupledNS:
     _count = 0
     # the CFL and time-step rule and the axisymmetric operators are IPCS's
     cfl = IPCS.cfl
+    cell_rates = IPCS.cell_rates
     next_dt = IPCS.next_dt
     _cell_data = IPCS._cell_data
     div = IPCS.div

@@ -306,19 +306,25 @@ class IPCS:
         V, Q = self.V.dofmap, self.Q.dofmap
         return int(V.index_map.size_global * V.index_map_bs + Q.index_map.size_global)
 
-    def cfl(self, dt: float) -> float:
-        """max over cells of |u| dt / h (global)."""
+    def cell_rates(self) -> np.ndarray:
+        """|u| / h per local cell (1/s): the largest speed at its velocity dofs over its
+        shortest edge, i.e. its CFL per unit dt."""
         U = self.u.x.array.reshape(-1, self.gdim)
         speed = np.sqrt(np.sum(U**2, axis=1))
-        cell_speed = speed[self.vdofs].max(axis=1)
-        local = float(np.max(cell_speed / self.h_cell)) if len(cell_speed) else 0.0
+        return speed[self.vdofs].max(axis=1) / self.h_cell
+
+    def cfl(self, dt: float) -> float:
+        """max over cells of |u| dt / h (global)."""
+        local = float(np.max(self.cell_rates(), initial=0.0))
         return float(diagnostics.global_max(self.comm, [local])[0]) * dt
 
-    def next_dt(self) -> float:
+    def next_dt(self, rate: float | None = None) -> float:
+        """dt (s) that brings the CFL to its target, within growth and [dt_min, dt_max];
+        rate: the CFL per unit dt (1/s, global) to aim with, default every cell's."""
         ts = self.ts
         if ts.dt is not None:
             return ts.dt
-        c1 = self.cfl(1.0)  # CFL per unit dt
+        c1 = self.cfl(1.0) if rate is None else rate  # CFL per unit dt
         dt = ts.dt_max if c1 == 0 else ts.cfl / c1
         if self.dt_prev is not None:
             dt = min(dt, ts.growth * self.dt_prev)

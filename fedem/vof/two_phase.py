@@ -156,7 +156,8 @@ class TwoPhase:
     solver only; see the module docstring); reuse_lu: the coupled solver's GMRES
     iterations up to which an earlier step's LU stays its preconditioner (0: a new LU
     every step; fedem.fluid.coupled); air_cfl: the CFL target in cells of air alone
-    (alpha <= AIR_ALPHA; default the time stepping's cfl, as in water), see :meth:`next_dt`.
+    (alpha <= AIR_ALPHA; default the time stepping's cfl, as in water), see
+    :meth:`_two_cfl_rate`.
     """
 
     def __init__(self, domain, conditions, *, gravity, phases: Phases = DEFAULT_PHASES,
@@ -276,31 +277,26 @@ class TwoPhase:
         and one step of dt_max out of rest (measured: 0.05 s in the dam break)
         leaves a state that blows up later at any CFL."""
         f = self.fluid
-        dt = f.next_dt() if self.air_cfl is None else self._two_cfl_dt()
+        dt = f.next_dt(None if self.air_cfl is None else self._two_cfl_rate())
         if f.ts.dt is None and self.wave_speed > 0.0:
             dt = min(dt, f.ts.cfl * f.h_min / self.wave_speed)
         return dt
 
-    def _two_cfl_dt(self) -> float:
-        """The fluid's CFL rule with the target air_cfl in cells of air alone (alpha
-        <= AIR_ALPHA) and cfl elsewhere (s). Why: at 1/1000 of the water's density
-        the air's own motion hardly acts on the water, and the implicit, energy-stable
-        inertia stays stable above CFL 1, so fast air need not set dt. Measured in the
-        landslide: air leaving the cavity behind the plunging grains at 10 m/s in 8 mm
-        cells held dt at 8e-4 s, where water and interface cells allowed 1e-2 s. The
-        VOF sub-cycles on its own fluxes; the reported CFL stays the all-cell one."""
-        f, ts = self.fluid, self.fluid.ts
-        if ts.dt is not None:
-            return ts.dt
-        U = f.u.x.array.reshape(-1, f.gdim)
-        rate = np.sqrt(np.sum(U**2, axis=1))[f.vdofs].max(axis=1) / f.h_cell
+    def _two_cfl_rate(self) -> float:
+        """The CFL per unit dt (1/s, global) that the fluid's rule aims at its target cfl
+        with, when cells of air alone (alpha <= AIR_ALPHA) aim at air_cfl instead. Why:
+        at 1/1000 of the water's density the air's own motion hardly acts on the
+        water, and the implicit, energy-stable inertia stays stable above CFL 1, so
+        fast air need not set dt. Measured in the landslide: air leaving the cavity
+        behind the plunging grains at 10 m/s in 8 mm cells held dt at 8e-4 s, where
+        water and interface cells allowed 1e-2 s. The VOF sub-cycles on its own
+        fluxes; the reported CFL stays the all-cell one."""
+        f = self.fluid
+        rate = f.cell_rates()
         air = self.vof.alpha.x.array[self._alpha_dofs[: len(rate)]] <= AIR_ALPHA
-        r = diagnostics.global_max(f.comm, [rate[~air].max(initial=0.0) / ts.cfl,
-                                            rate[air].max(initial=0.0) / self.air_cfl]).max()
-        dt = ts.dt_max if r == 0.0 else 1.0 / r
-        if f.dt_prev is not None:
-            dt = min(dt, ts.growth * f.dt_prev)
-        return float(np.clip(dt, ts.dt_min, ts.dt_max))
+        return float(diagnostics.global_max(f.comm, [
+            rate[~air].max(initial=0.0),
+            rate[air].max(initial=0.0) * f.ts.cfl / self.air_cfl]).max())
 
     def step(self, dt: float | None = None) -> TwoPhaseStep:
         """One coupled step of dt (s; default from :meth:`next_dt`)."""
