@@ -36,3 +36,31 @@ def test_options_reach_the_solver_and_the_factorisation_but_no_other_solver():
     assert np.allclose(r.array, 1.0, atol=1e-12)
     other = make_ksp(MPI.COMM_SELF, A, "t_lin2_", {"pc_type": "jacobi"})
     assert other.getType() != "preonly" and other.getPC().getType() == "jacobi"
+
+
+def test_fieldsplit_sub_solvers_get_their_options():
+    """fields: a fieldsplit preconditioner on the given rows; its sub-solvers, created
+    at the first solve, get their options (deleted before, they ran GMRES + ILU: the
+    3-D block preconditioner of fedem.fluid.coupled took 50x its time)."""
+    n = 40
+    A = laplacian_1d(n)
+    b = A.createVecLeft()
+    b.set(1.0)
+    rows = [PETSc.IS().createGeneral(np.arange(k, n, 2, dtype=PETSc.IntType),
+                                     comm=MPI.COMM_SELF) for k in (0, 1)]
+    ksp = make_ksp(MPI.COMM_SELF, A, "t_lin3_", {
+        "ksp_type": "fgmres", "ksp_rtol": 1e-12, "pc_fieldsplit_type": "multiplicative",
+        "fieldsplit_a_ksp_type": "preonly", "fieldsplit_a_pc_type": "asm",
+        "fieldsplit_a_sub_pc_type": "lu",
+        "fieldsplit_b_ksp_type": "preonly", "fieldsplit_b_pc_type": "jacobi"},
+        fields=[("a", rows[0]), ("b", rows[1])])
+    x = b.duplicate()
+    ksp.solve(b, x)
+    assert ksp.getConvergedReason() > 0
+    sub_a, sub_b = ksp.getPC().getFieldSplitSubKSP()
+    assert sub_a.getType() == "preonly" and sub_b.getType() == "preonly"
+    assert sub_a.getPC().getType() == "asm" and sub_b.getPC().getType() == "jacobi"
+    assert sub_a.getPC().getASMSubKSP()[0].getPC().getType() == "lu"
+    r = b.duplicate()
+    A.mult(x, r)
+    assert np.allclose(r.array, 1.0, atol=1e-9)
