@@ -257,7 +257,8 @@ class Flow:
                                    phases=Phases(rho_water=water.rho, rho_air=air.rho,
                                                  mu_water=water.mu, mu_air=air.mu),
                                    sharpening=thinc, vof_cfl=n.vof_cfl, penalty=penalty,
-                                   reuse_lu=n.reuse_lu, air_cfl=t.air_cfl)
+                                   reuse_lu=n.reuse_lu, air_cfl=t.air_cfl,
+                                   linear=scene.linear_solver())
             self.fluid, self.vof = self.solver.fluid, self.solver.vof
             self.solver.set_initial(initial_alpha(scene, self.vof.faces))
         else:
@@ -400,7 +401,8 @@ def build_dem(scene: Scene, domain, dt: float, clumps=None, materials=None,
     first body's; revolved about the axis in axisymmetric scenes), sub-step dt /
     dem_substeps. On several ranks (each replicates the DEM, the ranks fill the
     cores) it runs on one thread; small scenes run on one anyway
-    (fedem.dem.solver.THREADS_MIN_SPHERES)."""
+    (fedem.dem.solver.THREADS_MIN_SPHERES). In a fluid the sub-step is also capped
+    by the DEM's critical step (the coupling re-picks it each step)."""
     import numba
 
     from .dem import DEM
@@ -415,8 +417,15 @@ def build_dem(scene: Scene, domain, dt: float, clumps=None, materials=None,
     if scene.domain.mode == "axisymmetric":
         g = AXISYMMETRIC_ROTATION @ g
         walls = revolved_walls(*walls)
-    return DEM(clumps, materials, walls=walls, wall_material=0, gravity=g,
-               dt=dt / scene.numerics.dem_substeps, dt_safety=scene.numerics.dem_dt_safety)
+    sub = dt / scene.numerics.dem_substeps
+    wet = scene.phases.fluid
+    # in a fluid the coupling picks the sub-steps itself every step (below the critical
+    # step), so the first one only has to be admissible: the DEM's own limit caps it
+    dem = DEM(clumps, materials, walls=walls, wall_material=0, gravity=g,
+              dt=None if wet else sub, dt_safety=scene.numerics.dem_dt_safety)
+    if wet:
+        dem.dt = min(dem.dt, sub)
+    return dem
 
 
 # ============================================================================ progress
