@@ -45,7 +45,8 @@ Model: fedem.vof.TwoPhase (VOF with THINC, monolithic P2/P1 with the
 energy-stable inertia, gravity as an interfacial force) with the implicit
 penalty of fedem.coupling and the DEM clump moved by the hydrodynamic force
 and torque with virtual mass 1 (fedem.coupling.resolved), as the 3-D floating
-sphere (demos/floating_sphere.py), but with a fresh LU every step. The mesh
+sphere (demos/floating_sphere.py), but solved by FGMRES on the block preconditioner
+of fedem.fluid.coupled (linear="block") instead of an LU. The mesh
 conforms to the still level and has h = d / cells in the box the clump sweeps
 (its path from the release down to 0.3 m under the level), 3 h elsewhere, and
 at full level 2 h in a band of +-R around the level out to the walls.
@@ -85,15 +86,18 @@ DEPTH, AIR = 1.0, 0.7  # m: still water depth (the level 0.4 m below the centres
 Z0 = 1.4  # m, release height of the centres
 X0 = 0.5 * TANK[0]  # m, the clump's centre of mass on the mesh's mid-plane y = 0
 PLUNGE = 0.3  # m under the level: the bottom of the fine box the clump sweeps
-# the linear solve is a fresh MUMPS LU every step (fedem.fluid.coupled's default): the
-# floating sphere's GMRES on an earlier step's LU (demos/floating_sphere.py, Q3D_PETSC)
-# took 200-500 iterations a step here while the clump falls at 2 m/s through the air,
-# and broke down (PETSc reason -5) in the step the spheres met the water
+# the linear solve: FGMRES on the Schur block preconditioner (fedem.fluid.coupled,
+# linear="block"), 38 iterations a step on average at quick level, the trajectory of a
+# fresh MUMPS LU every step to 3e-9 in a fifth of its time; the floating sphere's GMRES
+# on an earlier step's LU (demos/floating_sphere.py, Q3D_PETSC) took 200-500 iterations
+# a step here while the clump falls at 2 m/s through the air
 CFL = 1.0
 LEVELS = {  # cells: per diameter (h = d / cells) in the swept box; far: the size elsewhere
     # and band: around the level (0: none), in h; end time (s); frames of the PNG sequence
-    "quick": {"cells": 4, "far": 3.0, "band": 0.0, "t_end": 0.36, "frames": 3, "tol": 1e-3},
-    "full": {"cells": 5, "far": 3.0, "band": 2.0, "t_end": 1.4, "frames": 12, "tol": 1e-3},
+    "quick": {"cells": 4, "far": 3.0, "band": 0.0, "t_end": 0.36, "frames": 3, "tol": 1e-3,
+              "linear": "block"},
+    "full": {"cells": 5, "far": 3.0, "band": 2.0, "t_end": 1.4, "frames": 12, "tol": 1e-3,
+             "linear": "block"},
 }
 T_CONTACT = math.sqrt(2.0 * (Z0 - DEPTH - R) / G)  # s, free fall until the water: 0.237
 RESULTS = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
@@ -112,11 +116,13 @@ def clump_dem():
                            gravity=(0.0, 0.0, -G))
 
 
-def build(cells: float, far: float = 3.0, band: float = 0.0, comm=MPI.COMM_WORLD):
+def build(cells: float, far: float = 3.0, band: float = 0.0, comm=MPI.COMM_WORLD,
+          linear: str = "lu"):
     """Mesh, DEM clump, projection, penalty, two-phase flow and the coupled stepper
     on the half tank [0, 1] x [0, 0.5] x [0, DEPTH + AIR] m (module docstring).
     Mesh: h = D / cells in the box the clump sweeps, band h in +-R around the
-    still level (band 0: none), far h elsewhere."""
+    still level (band 0: none), far h elsewhere. linear: the coupled solve, "lu"
+    or "block" (fedem.fluid.coupled)."""
     h = D / cells
     L, W = TANK[0], 0.5 * TANK[1]
     half = 0.5 * SEPARATION + R + 0.5 * h  # the clump's reach along x, and a margin
@@ -133,7 +139,7 @@ def build(cells: float, far: float = 3.0, band: float = 0.0, comm=MPI.COMM_WORLD
     penalty = Penalty(projection)
     flow = TwoPhase(domain, conditions, gravity=(0.0, 0.0, -G), phases=PHASES,
                     penalty=penalty, inertia="energy", gravity_form="interface",
-                    time_stepping=TimeStepping(cfl=CFL))
+                    time_stepping=TimeStepping(cfl=CFL), linear=linear)
     flow.set_initial(measures.level_fractions(flow.vof.faces, DEPTH))
     return domain, ResolvedCoupling(solver, projection, penalty, flow,
                                     rho_fluid=PHASES.rho_water, mirror=(1,))
@@ -219,13 +225,18 @@ def frame(cp, path: Path, t: float) -> Path | None:
                              camera=[(2.4, -2.6, 2.1), (0.5, 0.0, 0.8), (0.0, 0.0, 1.0)])
 
 
-def run(level: str = "quick", *, t_end: float | None = None, log_every: int = 10,
-        frames_dir: Path | None = RESULTS, comm=MPI.COMM_WORLD) -> dict:
+def run(level: str = "quick", *, t_end: float | None = None, cells: float | None = None,
+        log_every: int = 10, frames_dir: Path | None = RESULTS, comm=MPI.COMM_WORLD,
+        linear: str | None = None) -> dict:
     """Drop the clump and record its centre, velocity and tilt and the water volume
-    until t_end (s; default the level's); frames_dir: where the PNG sequence goes
-    (None, or no off-screen rendering here: none, said once). Returns a dict (SI)."""
+    until t_end (s; default the level's) on the level's mesh, or with `cells` per
+    diameter in the swept box (the level's far and band sizes, in h); frames_dir:
+    where the PNG sequence goes (None, or no off-screen rendering here: none, said
+    once); linear: the coupled solve (default the level's). Returns a dict (SI)."""
     lv = dict(LEVELS[level])
     lv["t_end"] = t_end or lv["t_end"]
+    lv["cells"] = cells or lv["cells"]
+    lv["linear"] = linear or lv["linear"]
     if frames_dir is not None:
         from fedem import viz
 
@@ -235,13 +246,13 @@ def run(level: str = "quick", *, t_end: float | None = None, log_every: int = 10
                 print(f"clump_drop: no PNG sequence: {problem}", flush=True)
             frames_dir = None
     tic = time.perf_counter()
-    domain, cp = build(lv["cells"], lv["far"], lv["band"], comm)
+    domain, cp = build(lv["cells"], lv["far"], lv["band"], comm, lv["linear"])
     setup_s = time.perf_counter() - tic
     clumps = cp.dem.clumps
     w0 = water_split(cp)
     track = [(0.0, clumps.x[0, 0], clumps.x[0, 2], clumps.v[0, 2], 0.0, *w0)]
     shots = np.linspace(0.0, lv["t_end"], lv["frames"]) if frames_dir else np.array([])
-    pngs, k = [], 0
+    pngs, k, its = [], 0, []  # its: linear="block": Krylov iterations of each step
     tic = time.perf_counter()
     while True:
         if k < len(shots) and cp.t >= shots[k] - 1e-9:
@@ -251,6 +262,7 @@ def run(level: str = "quick", *, t_end: float | None = None, log_every: int = 10
         if cp.t >= lv["t_end"] - 1e-12:
             break
         s = cp.step()
+        its.append(cp.fluid.krylov_its)
         w = water_split(cp)
         track.append((s.t, clumps.x[0, 0], clumps.x[0, 2], clumps.v[0, 2], tilt(clumps), *w))
         if log_every and s.step % log_every == 0 and comm.rank == 0:
@@ -268,6 +280,7 @@ def run(level: str = "quick", *, t_end: float | None = None, log_every: int = 10
     z_free = Z0 - 0.5 * G * t[fall] ** 2
     return {
         "level": level, "cells_per_d": lv["cells"], "t_end": lv["t_end"],
+        "linear": lv["linear"],
         "cells": domain.mesh.topology.index_map(3).size_global, "dofs": cp.fluid.n_dofs,
         "steps": cp.step_count, "wall_s": wall_s, "setup_s": setup_s, "track": track,
         "error": float(np.abs(track[:, 5] / w0[0] - 1.0).max()),
@@ -283,6 +296,8 @@ def run(level: str = "quick", *, t_end: float | None = None, log_every: int = 10
         "tilt_end_deg": float(np.degrees(track[-1, 4])),
         "alpha_min": cp.flow.vof.counters.alpha_min, "alpha_max": cp.flow.vof.counters.alpha_max,
         "frames": [str(p) for p in pngs if p is not None],
+        "krylov_its_max": max(its, default=0), "krylov_its_mean": float(np.mean(its or [0])),
+        "lu_count": cp.fluid.lu_count,
     }
 
 

@@ -38,7 +38,7 @@ TOML layout (every key optional unless marked; kinds are tagged by ``kind``)::
     [time]                        # end (required), cfl, dt_min, dt_max, dt (fixed), air_cfl
     [numerics]                    # degree, vof_sharpening, vof_cfl, kappa, virtual_mass,
                                   # dem_substeps, dem_dt_safety, min_cells_per_diameter, petsc,
-                                  # reuse_lu
+                                  # reuse_lu, linear_solver (auto | lu | block)
     [output]                      # interval, fields, bodies, tracks,
                                   # [[output.gauges]] (name, points | start, end, n)
 
@@ -76,6 +76,7 @@ class SceneError(ValueError):
 
 
 MODES = ("3d", "planar", "axisymmetric")
+LINEAR_SOLVERS = ("auto", "lu", "block")  # numerics.linear_solver
 FIELDS = ("u", "p", "alpha", "beta")
 PETSC_GROUPS = ("momentum", "pressure", "correction")
 MIN_CELLS_PER_DIAMETER = 4.0
@@ -249,7 +250,9 @@ class Numerics:
     coarsest mesh accepted for a body; petsc: {momentum|pressure|correction: {option: value}};
     reuse_lu: water/air scenes: the GMRES iterations up to which an earlier step's LU
     stays the preconditioner of the monolithic solve (0: a new LU every step;
-    fedem.fluid.coupled)."""
+    fedem.fluid.coupled); linear_solver: water/air scenes: the monolithic solve,
+    "lu" (MUMPS), "block" (FGMRES on a Schur block preconditioner) or "auto"
+    (block in 3-D, where an LU grows too costly, unless reuse_lu keeps one; LU in 2-D)."""
 
     degree: int = 2
     vof_sharpening: float = 2.5
@@ -261,6 +264,7 @@ class Numerics:
     min_cells_per_diameter: float = MIN_CELLS_PER_DIAMETER
     petsc: dict = field(default_factory=dict)
     reuse_lu: int = 0
+    linear_solver: str = "auto"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -440,6 +444,14 @@ class Scene:
         _check_output(self, geo)
         return self
 
+    def linear_solver(self) -> str:
+        """The monolithic solve of a water/air run: numerics.linear_solver, "auto"
+        resolved ("block" in 3-D without reuse_lu, else "lu")."""
+        n = self.numerics
+        if n.linear_solver != "auto":
+            return n.linear_solver
+        return "block" if self.gdim == 3 and not n.reuse_lu else "lu"
+
     def model(self) -> str:
         """One line: what a run of this scene builds (dimension, phases, DEM,
         discretisation), plus a hint when it could run cheaper."""
@@ -470,8 +482,9 @@ class Scene:
         if self.two_phase:  # fedem.vof.two_phase runs the monolithic solver
             # with bodies TwoPhase takes the energy-stable inertia (fedem.vof.two_phase)
             inertia = "energy-stable BDF1" if self.bodies else "BDF2"
-            lu = (f"GMRES on an LU kept up to {n.reuse_lu} iterations" if n.reuse_lu
-                  else "a new LU each step")
+            lu = {"block": "FGMRES on a Schur block preconditioner",
+                  "lu": (f"GMRES on an LU kept up to {n.reuse_lu} iterations" if n.reuse_lu
+                         else "a new LU each step")}[self.linear_solver()]
             line += f" | monolithic Taylor-Hood P2/P1 ({inertia}, grad-div, {lu})"
         elif self.phases.fluid:
             line += f" | IPCS P{n.degree}/P{n.degree - 1}"
@@ -1133,6 +1146,15 @@ def _check_settings(scene: Scene, geo: Geometry) -> None:
     if n.reuse_lu and not scene.two_phase:
         raise SceneError("numerics.reuse_lu", "applies to water/air scenes only (the "
                          "monolithic solver); set numerics.petsc for one phase")
+    if n.linear_solver not in LINEAR_SOLVERS:
+        raise SceneError("numerics.linear_solver", f"must be one of {LINEAR_SOLVERS}, got "
+                         f"{n.linear_solver!r}")
+    if n.linear_solver != "auto" and not scene.two_phase:
+        raise SceneError("numerics.linear_solver", "applies to water/air scenes only (the "
+                         "monolithic solver); set numerics.petsc for one phase")
+    if n.linear_solver == "block" and n.reuse_lu:
+        raise SceneError("numerics.linear_solver", "'block' keeps no LU: set "
+                         "numerics.reuse_lu = 0 or linear_solver = 'lu'")
     if n.vof_sharpening < 0:
         raise SceneError("numerics.vof_sharpening", f"must be >= 0 (0 = off), got "
                          f"{n.vof_sharpening!r}")

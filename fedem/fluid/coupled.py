@@ -41,8 +41,23 @@ a one-step-old LU needed 20-60 iterations, slower than the 0.38 s new LU of
 its 44k dofs (2-D factorisations are cheap). A step whose GMRES fails
 with a stale LU is solved again with a new one. ``refactor()`` forces a new
 LU on the next step (fedem.simulation calls it at every checkpoint, so that a
-restarted run, whose first LU is new, continues bit for bit). 3-D scenes
-will need a block preconditioner (not built yet).
+restarted run, whose first LU is new, continues bit for bit).
+
+3-D: ``linear="block"`` solves with FGMRES on a block-triangular (lower Schur)
+preconditioner instead of an LU: the velocity block by block Jacobi with ILU(0),
+the Schur complement by BoomerAMG on its "selfp" approximation
+B diag(A)^-1 B^T. At these time steps the velocity block is dominated by the
+mass rho/dt (and the penalty rho beta/dt inside bodies, the grad-div term of the
+same order), so diag(A)^-1 carries the 1/rho of both phases into the pressure
+Laplacian: the variable-density pressure Poisson of a projection method, built
+from the matrix itself. Measured (rtol 1e-10 of |b| / 1e-8, the default):
+17k dofs, the 3-D clump drop as the clump enters the water: 38 / 30
+iterations, 0.6 s against MUMPS' 3.4 s, the whole quick run 28 s against
+132 s with the trajectory to 3e-9; 267k dofs, the 3-D landslide site: 59 / 49
+iterations, ~7 s, where MUMPS would not fit the step budget at all. The
+iterations grow mildly with the mesh (x1.5 for 16x the unknowns). Zero
+initial guess: the answer depends on A and b only, so a restart continues bit
+for bit. A failed Krylov solve is repeated once with an LU.
 
 Boundary conditions: NoSlip, FreeSlip on axis-aligned planes (normal
 component fixed), Outlet and OpenTop as the natural traction
@@ -91,6 +106,16 @@ LU_OPTIONS = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type
 REUSE_OPTIONS = {"ksp_type": "gmres", "ksp_rtol": 1e-10, "ksp_atol": 0.0, "ksp_max_it": 200,
                  "ksp_gmres_restart": 200, "pc_type": "lu",
                  "pc_factor_mat_solver_type": "mumps"}
+# linear="block" (module docstring): rtol 1e-8 of |b| from a zero guess (1e-10: 20 % more
+# iterations; the VOF fluxes are made conservative whatever the solve leaves)
+BLOCK_OPTIONS = {"ksp_type": "fgmres", "ksp_rtol": 1e-8, "ksp_atol": 0.0, "ksp_max_it": 500,
+                 "ksp_gmres_restart": 100, "pc_fieldsplit_type": "schur",
+                 "pc_fieldsplit_schur_fact_type": "lower",
+                 "pc_fieldsplit_schur_precondition": "selfp",
+                 "fieldsplit_u_ksp_type": "preonly", "fieldsplit_u_pc_type": "bjacobi",
+                 "fieldsplit_p_ksp_type": "preonly", "fieldsplit_p_pc_type": "hypre",
+                 "fieldsplit_p_pc_hypre_type": "boomeramg"}
+LINEAR = ("lu", "block")
 
 
 class CoupledNS:
@@ -110,7 +135,9 @@ class CoupledNS:
     P = p - rho_ref g.x - (rho - rho_ref)(g.x - phi) (``p_reduced``; ``p`` stays the
     physical pressure), see fedem.vof.potential;
     reuse_lu: GMRES iterations up to which an earlier step's LU stays the
-    preconditioner (0: a new factorisation every step, direct), see the module docstring.
+    preconditioner (0: a new factorisation every step, direct), see the module docstring;
+    linear: "lu" (MUMPS, default) or "block" (FGMRES on a Schur-complement block
+    preconditioner, for 3-D; module docstring).
     Exposes the same state and step interface as IPCS (u, p, t, step, next_dt, cfl).
     """
 
@@ -134,10 +161,17 @@ class CoupledNS:
     def __init__(self, domain, conditions, *, rho=1.0, mu=1e-3, gravity=None,
                  time_stepping: TimeStepping | None = None, petsc=None, degree=2,
                  rho_n=None, grad_div: float = 0.0, penalty=None, gravity_potential=None,
-                 backflow: float = 0.5, rho_gravity=None, reuse_lu: int = 0):
+                 backflow: float = 0.5, rho_gravity=None, reuse_lu: int = 0,
+                 linear: str = "lu"):
         msh = domain.mesh
         if int(reuse_lu) != reuse_lu or reuse_lu < 0:
             raise ValueError(f"reuse_lu must be an integer >= 0, got {reuse_lu!r}")
+        if linear not in LINEAR:
+            raise ValueError(f"linear must be one of {LINEAR}, got {linear!r}")
+        if linear == "block" and reuse_lu:
+            raise ValueError("reuse_lu keeps an LU: it does not combine with linear='block'")
+        self.linear = linear
+        self.krylov_its = 0  # linear="block": iterations of the last solve
         self.reuse_lu = int(reuse_lu)
         self.lu_count = 0  # factorisations so far (reuse_lu: how often the LU was renewed)
         self.backflow = float(backflow)
@@ -324,9 +358,26 @@ class CoupledNS:
         self.A = dfx.fem_petsc.create_matrix(self.a_form)
         self.b = dfx.fem_petsc.create_vector(self.L_form)
         base = REUSE_OPTIONS if self.reuse_lu else LU_OPTIONS
+        fields = None
+        if self.linear == "block":
+            base, fields = BLOCK_OPTIONS, self._fields()
         self._ksp_args = (prefix, {**base, **(petsc or {})})
-        self.ksp = make_ksp(self.comm, self.A, *self._ksp_args)
+        self.ksp = make_ksp(self.comm, self.A, *self._ksp_args, fields=fields)
+        self._lu_fallback = None  # linear="block": the LU a failed Krylov solve falls back on
         self._new_lu = True
+
+    def _fields(self) -> list:
+        """[("u", IS), ("p", IS)]: the global rows of the owned velocity and pressure
+        dofs of W (sorted, as PCFieldSplit needs)."""
+        n_owned = self.W.dofmap.index_map.size_local * self.W.dofmap.index_map_bs
+        offset = self.A.getOwnershipRange()[0]
+
+        def rows(m):
+            m = np.asarray(m)
+            return PETSc.IS().createGeneral(
+                np.sort(m[m < n_owned]).astype(PETSc.IntType) + offset, comm=self.comm)
+
+        return [("u", rows(self._vmap)), ("p", rows(self._qmap))]
 
     def refactor(self) -> None:
         """reuse_lu: a new solver, hence a new LU, on the next step (a checkpoint calls
@@ -339,8 +390,23 @@ class CoupledNS:
         self._new_lu = True
 
     def _linear_solve(self) -> None:
-        """Solve A w = b: a new LU each step, or (reuse_lu) GMRES on a kept one."""
+        """Solve A w = b: a new LU each step, (reuse_lu) GMRES on a kept one, or
+        (linear="block") FGMRES on the block preconditioner, then an LU if that failed."""
         x = dfx.petsc_vec(self.w)
+        if self.linear == "block":
+            x.set(0.0)
+            self.ksp.solve(self.b, x)
+            self.krylov_its = self.ksp.getIterationNumber()
+            if self.ksp.getConvergedReason() < 0:  # once more, directly
+                if self._lu_fallback is None:
+                    self._lu_fallback = make_ksp(self.comm, self.A, self._ksp_args[0] + "lu_",
+                                                 LU_OPTIONS)
+                self.lu_count += 1
+                self._lu_fallback.solve(self.b, x)
+                self._failed = self._lu_fallback.getConvergedReason() < 0
+            else:
+                self._failed = False
+            return
         if not self.reuse_lu:
             self.lu_count += 1
             self.ksp.solve(self.b, x)
@@ -370,7 +436,8 @@ class CoupledNS:
         A.assemble()
         self._assemble_rhs(self.b, self.L_form, self.a_form, self.bcs)
         self._linear_solve()
-        if self.ksp.getConvergedReason() < 0:
+        failed = self._failed if self.linear == "block" else self.ksp.getConvergedReason() < 0
+        if failed:
             raise SolverDivergedError(
                 f"coupled solve failed at step {self.step_count}, t = {self.t:.6g} s "
                 f"(PETSc reason {self.ksp.getConvergedReason()}); last CFL {self.last_cfl:.3g}")

@@ -130,3 +130,56 @@ def test_air_cfl_lets_fast_air_take_a_longer_step_than_water():
     assert dts[2.5, "air"] == pytest.approx(5.0 * dts[None, "air"], rel=1e-12)
     assert dts[None, "air"] == pytest.approx(0.5 * 0.01 / 8.0, rel=0.5)  # h ~ 0.01
     assert dts[2.5, "both"] == pytest.approx(dts[None, "both"], rel=1e-12)
+
+
+@pytest.mark.parametrize("top", ["open", "closed"])
+def test_block_preconditioner_solves_the_direct_solves_steps_in_3d(top):
+    """linear="block": FGMRES on the Schur block preconditioner gives MUMPS's velocities
+    for a water column collapsing under air in 3-D (density ratio 1000; an open top, or
+    closed with the pinned pressure), in few iterations and without falling back on the
+    LU. Each solve is to 1e-8 of |b| (the residual, dominated by gravity and the
+    pressure, leaves ~1e-6 of the speed in the velocity); after 8 steps of the VOF
+    feeding back on the density 2e-6 of the speed was measured: 1e-5 is the bound."""
+    from fedem.vof.two_phase import TwoPhase
+
+    dom = mesh.tank((0.2, 0.1, 0.12), 0.025)
+    conds = [fluid.FreeSlip(tag=t) for t in ("left", "right", "front", "back", "bottom")]
+    conds.append(fluid.OpenTop(tag="top") if top == "open" else fluid.FreeSlip(tag="top"))
+    runs = []
+    for linear in ("lu", "block"):
+        s = TwoPhase(dom, conds, gravity=(0.0, 0.0, -G), linear=linear,
+                     time_stepping=fluid.TimeStepping(dt=4e-3))
+        c = s.vof.faces.centroid  # a column of whole cells (fractions are 2-D only)
+        s.set_initial(((c[:, 0] < 0.06) & (c[:, 2] < 0.1)).astype(float))
+        its = []
+        for _ in range(8):
+            s.step()
+            its.append(s.fluid.krylov_its)
+        runs.append((s, its))
+    (direct, _), (block, its) = runs
+    speed = np.abs(direct.fluid.u.x.array).max()
+    assert speed > 0.05  # the column is collapsing: the matrix changes every step
+    assert np.abs(block.fluid.u.x.array - direct.fluid.u.x.array).max() < 1e-5 * speed
+    assert block.fluid.lu_count == 0 and 0 < max(its) <= 60
+
+
+def test_block_solve_that_fails_is_done_again_by_the_lu():
+    """linear="block" held to 2 iterations (petsc override) cannot converge: every step
+    is then solved by the LU it falls back on, and gives the direct solve's answer."""
+    from fedem.vof.measures import cell_fractions
+    from fedem.vof.two_phase import TwoPhase
+
+    dom = mesh.tank((0.2, 0.12), 0.02)
+    conds = [fluid.FreeSlip(tag=t) for t in ("left", "right", "bottom", "top")]
+    runs = []
+    for linear, petsc in (("lu", None), ("block", {"ksp_max_it": 2})):
+        s = TwoPhase(dom, conds, gravity=(0.0, -G), linear=linear, petsc=petsc,
+                     time_stepping=fluid.TimeStepping(dt=2e-3))
+        s.set_initial(cell_fractions(s.vof.faces, lambda x, y: (x < 0.05) & (y < 0.1)))
+        for _ in range(3):
+            s.step()
+        runs.append(s)
+    direct, fallback = runs
+    assert fallback.fluid.lu_count == 3 and fallback.fluid.krylov_its == 2
+    speed = np.abs(direct.fluid.u.x.array).max()
+    assert np.abs(fallback.fluid.u.x.array - direct.fluid.u.x.array).max() < 1e-12 * speed

@@ -198,6 +198,11 @@ BAD = [
      ">= time.cfl"),
     ("a kept LU without the water/air solver", edit(dry_grains(), "numerics.reuse_lu", 20),
      "numerics.reuse_lu", "water/air scenes only"),
+    ("an unknown linear solver", edit(dam_break(), "numerics.linear_solver", "mumps"),
+     "numerics.linear_solver", "must be one of"),
+    ("a block solver with a kept LU",
+     edit(edit(dam_break(), "numerics.reuse_lu", 10), "numerics.linear_solver", "block"),
+     "numerics.linear_solver", "keeps no LU"),
 ]
 
 
@@ -290,6 +295,10 @@ def test_good_scenes_validate_and_say_what_they_build():
     site = Scene.from_dict(reservoir()).validate()
     m = site.model()
     assert "3-D" in m and "two-phase VOF" in m and "DEM 2 clumps (12 spheres" in m
+    # a 3-D water/air scene solves with the block preconditioner, a 2-D one with an LU
+    assert "Schur block preconditioner" in m and "a new LU each step" in dam.model()
+    lu = Scene.from_dict(edit(reservoir(), "numerics.linear_solver", "lu")).validate()
+    assert "a new LU each step" in lu.model()
     sphere = Scene.from_dict(falling_sphere_3d()).validate()
     m = sphere.model()
     assert "one phase (water), no VOF" in m and "DEM 1 clump (1 sphere," in m

@@ -19,8 +19,10 @@ What theory guarantees, with the margins argued:
   centre stay small (2 deg; 0.05 R);
 - alpha within the issue's [-1e-3, 1 + 1e-3];
 - on 2 ranks the trajectory through the entry (to t = 0.26 s) is the serial
-  one to 1e-6 relative (the same mesh, partitioned; a direct solve; measured
-  3e-11). It is also the first 2-rank run of a mirrored domain.
+  one to 1e-6 relative (the same mesh, partitioned; FGMRES on the block
+  preconditioner, whose ILU blocks differ with the partition, each solve to
+  1e-8 of |b|; with MUMPS 3e-11 was measured). It is also the first 2-rank
+  run of a mirrored domain and of the block preconditioner.
 """
 
 import math
@@ -73,8 +75,9 @@ def test_clump_drop_two_ranks_match_serial(quick):
     one = np.array(quick["track"])
     b = np.array(two["track"])
     a = one[: len(b)]
-    # the row's track is rounded to 1e-10: the same steps to 1e-9 s
-    assert len(b) > 20 and np.abs(a[:, 0] - b[:, 0]).max() <= 1e-9
+    # the same steps: dt follows the velocity (CFL), which the iterative solves leave
+    # ~1e-7 apart (measured 9e-8 s by t = 0.27 s)
+    assert len(b) > 20 and np.abs(a[:, 0] - b[:, 0]).max() <= 1e-6 * a[-1, 0]
     for k in (2, 3):  # z, w
         assert np.abs(a[:, k] - b[:, k]).max() <= 1e-6 * np.abs(a[:, k]).max(), k
     assert np.abs(a[:, 4] - b[:, 4]).max() <= 1e-6  # tilt, rad (of order 1e-4 here)
