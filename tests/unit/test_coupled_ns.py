@@ -83,25 +83,28 @@ def test_backflow_term_makes_open_boundaries_energy_stable():
     assert np.all(np.diff(E) <= 1e-12 * E[0])
 
 
+def collapsing_column(h: float, steps: int, **solver):
+    """A 2-D water column (0.05 x 0.1 m in a closed 0.2 x 0.12 m tank, cells of h)
+    collapsing under air for `steps` steps of 2 ms, TwoPhase(**solver)."""
+    from fedem.vof.measures import cell_fractions
+    from fedem.vof.two_phase import TwoPhase
+
+    dom = mesh.tank((0.2, 0.12), h)
+    conds = [fluid.FreeSlip(tag=t) for t in ("left", "right", "bottom", "top")]
+    s = TwoPhase(dom, conds, gravity=(0.0, -G), time_stepping=fluid.TimeStepping(dt=2e-3),
+                 **solver)
+    s.set_initial(cell_fractions(s.vof.faces, lambda x, y: (x < 0.05) & (y < 0.1)))
+    for _ in range(steps):
+        s.step()
+    return s
+
+
 def test_kept_lu_solves_the_same_steps_as_a_new_one():
     """reuse_lu: GMRES on an earlier step's LU gives the direct solve's velocities with
     fewer factorisations than steps. Each solve is within GMRES's 1e-10 of the error;
     15 steps of a collapsing water column at density ratio 1000 (the VOF feeding back
     on the density) amplify that to 1.6e-8 of the speed: 1e-7 is the bound."""
-    from fedem.vof.measures import cell_fractions
-    from fedem.vof.two_phase import TwoPhase
-
-    dom = mesh.tank((0.2, 0.12), 0.01)
-    conds = [fluid.FreeSlip(tag=t) for t in ("left", "right", "bottom", "top")]
-    runs = []
-    for reuse in (0, 20):
-        s = TwoPhase(dom, conds, gravity=(0.0, -G), reuse_lu=reuse,
-                     time_stepping=fluid.TimeStepping(dt=2e-3))
-        s.set_initial(cell_fractions(s.vof.faces, lambda x, y: (x < 0.05) & (y < 0.1)))
-        for _ in range(15):
-            s.step()
-        runs.append(s)
-    direct, kept = runs
+    direct, kept = (collapsing_column(0.01, 15, reuse_lu=reuse) for reuse in (0, 20))
     speed = np.abs(direct.fluid.u.x.array).max()
     assert speed > 0.1  # the column is collapsing: the matrix changes every step
     assert np.abs(kept.fluid.u.x.array - direct.fluid.u.x.array).max() < 1e-7 * speed
@@ -166,20 +169,8 @@ def test_block_preconditioner_solves_the_direct_solves_steps_in_3d(top):
 def test_block_solve_that_fails_is_done_again_by_the_lu():
     """linear="block" held to 2 iterations (petsc override) cannot converge: every step
     is then solved by the LU it falls back on, and gives the direct solve's answer."""
-    from fedem.vof.measures import cell_fractions
-    from fedem.vof.two_phase import TwoPhase
-
-    dom = mesh.tank((0.2, 0.12), 0.02)
-    conds = [fluid.FreeSlip(tag=t) for t in ("left", "right", "bottom", "top")]
-    runs = []
-    for linear, petsc in (("lu", None), ("block", {"ksp_max_it": 2})):
-        s = TwoPhase(dom, conds, gravity=(0.0, -G), linear=linear, petsc=petsc,
-                     time_stepping=fluid.TimeStepping(dt=2e-3))
-        s.set_initial(cell_fractions(s.vof.faces, lambda x, y: (x < 0.05) & (y < 0.1)))
-        for _ in range(3):
-            s.step()
-        runs.append(s)
-    direct, fallback = runs
+    direct = collapsing_column(0.02, 3)
+    fallback = collapsing_column(0.02, 3, linear="block", petsc={"ksp_max_it": 2})
     assert fallback.fluid.lu_count == 3 and fallback.fluid.krylov_its == 2
     speed = np.abs(direct.fluid.u.x.array).max()
     assert np.abs(fallback.fluid.u.x.array - direct.fluid.u.x.array).max() < 1e-12 * speed
