@@ -212,8 +212,28 @@ def test_two_phase_restart_is_bit_for_bit(tmp_path, reuse_lu):
     drift = rf[:, cf.index("drift")]
     assert np.abs(drift).max() < 1e-12  # the VOF conserves water to round-off
     # XDMF on DOLFINx 0.5, VTX (.bp) on 0.9; the restart writes its own segment
-    assert {p.stem for p in (full / "fields").iterdir()} == {"flow_000", "phase_000"}
+    assert {p.stem for p in (full / "fields").iterdir()} <= {"flow_000", "phase_000",
+                                                              "flow", "phase"}
     assert {"flow_001", "phase_001"} <= {p.stem for p in (half / "fields").iterdir()}
+    if (full / "fields" / "phase_000.xdmf").exists():
+        # XDMF: phase.xdmf indexes both segments as one series, each output time once,
+        # the times of the uninterrupted run's
+        tf, _ = xdmf_series(full / "fields" / "phase.xdmf", "alpha")
+        th, data = xdmf_series(half / "fields" / "phase.xdmf", "alpha")
+        assert np.allclose(th, tf, rtol=0, atol=1e-12) and np.all(np.diff(th) > 0)
+        assert set(data) == {"phase_000.h5", "phase_001.h5"}
+
+
+def xdmf_series(path, name: str) -> tuple[np.ndarray, list[str]]:
+    """Times and HDF5 files of the temporal collection `name` of an XDMF file."""
+    import xml.etree.ElementTree as ET
+
+    dom = ET.parse(path).getroot().find("Domain")
+    coll = next(g for g in dom.findall("Grid")
+                if g.get("Name") == name and g.get("CollectionType") == "Temporal")
+    grids = coll.findall("Grid")
+    return (np.array([float(g.find("Time").get("Value")) for g in grids]),
+            [g.find("Attribute/DataItem").text.split(":")[0] for g in grids])
 
 
 def test_one_phase_restart_is_bit_for_bit(tmp_path):
