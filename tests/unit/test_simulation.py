@@ -476,7 +476,9 @@ def test_coupled_restart_is_bit_for_bit(tmp_path):
     common = np.isin(rh[:, 0], rf[:, 0])
     assert np.array_equal(rh[common], rf)
     assert "body0_Fz" in cf and rf[-1, cf.index("body0_vz")] < -0.01  # falling
-    assert {p.stem for p in (full / "fields").iterdir()} == {"flow_000", "phase_000"}
+    # the segment (and on XDMF its index, flow.xdmf / phase.xdmf)
+    assert {p.stem for p in (full / "fields").iterdir()} - {"flow", "phase"} == {
+        "flow_000", "phase_000"}
 
 
 def test_falling_sphere_scene_is_the_demo_case(tmp_path):
