@@ -57,7 +57,9 @@ iterations, 0.6 s against MUMPS' 3.4 s, the whole quick run 28 s against
 iterations, ~7 s, where MUMPS would not fit the step budget at all. The
 iterations grow mildly with the mesh (x1.5 for 16x the unknowns). Zero
 initial guess: the answer depends on A and b only, so a restart continues bit
-for bit. A failed Krylov solve is repeated once with an LU.
+for bit. A failed Krylov solve is repeated once with an LU up to
+LU_FALLBACK_MAX unknowns; above, the step fails (SolverDivergedError: the run
+stops with its last checkpoint).
 
 Boundary conditions: NoSlip, FreeSlip on axis-aligned planes (normal
 component fixed), Outlet and OpenTop as the natural traction
@@ -116,6 +118,9 @@ BLOCK_OPTIONS = {"ksp_type": "fgmres", "ksp_rtol": 1e-8, "ksp_atol": 0.0, "ksp_m
                  "fieldsplit_p_ksp_type": "preonly", "fieldsplit_p_pc_type": "hypre",
                  "fieldsplit_p_pc_hypre_type": "boomeramg"}
 LINEAR = ("lu", "block")
+# the largest system (unknowns) a failed block solve is redone by an LU: the 3-D landslide
+# site's 267k took > 10 min and 5 GB a rank in MUMPS; above it the run stops instead
+LU_FALLBACK_MAX = 100_000
 
 
 class CoupledNS:
@@ -364,6 +369,7 @@ class CoupledNS:
         self._ksp_args = (prefix, {**base, **(petsc or {})})
         self.ksp = make_ksp(self.comm, self.A, *self._ksp_args, fields=fields)
         self._lu_fallback = None  # linear="block": the LU a failed Krylov solve falls back on
+        self._n_global = self.A.getSize()[0]
         self._new_lu = True
 
     def _fields(self) -> list:
@@ -397,7 +403,8 @@ class CoupledNS:
             x.set(0.0)
             self.ksp.solve(self.b, x)
             self.krylov_its = self.ksp.getIterationNumber()
-            if self.ksp.getConvergedReason() < 0:  # once more, directly
+            if self.ksp.getConvergedReason() < 0 and self._n_global <= LU_FALLBACK_MAX:
+                # once more, directly (where an LU is affordable)
                 if self._lu_fallback is None:
                     self._lu_fallback = make_ksp(self.comm, self.A, self._ksp_args[0] + "lu_",
                                                  LU_OPTIONS)
@@ -405,7 +412,7 @@ class CoupledNS:
                 self._lu_fallback.solve(self.b, x)
                 self._failed = self._lu_fallback.getConvergedReason() < 0
             else:
-                self._failed = False
+                self._failed = self.ksp.getConvergedReason() < 0
             return
         if not self.reuse_lu:
             self.lu_count += 1
@@ -440,7 +447,9 @@ class CoupledNS:
         if failed:
             raise SolverDivergedError(
                 f"coupled solve failed at step {self.step_count}, t = {self.t:.6g} s "
-                f"(PETSc reason {self.ksp.getConvergedReason()}); last CFL {self.last_cfl:.3g}")
+                f"(PETSc reason {self.ksp.getConvergedReason()}"
+                + (f", {self.krylov_its} FGMRES iterations" if self.linear == "block" else "")
+                + f"); last CFL {self.last_cfl:.3g}")
         self.w.x.scatter_forward()
         self.u.x.array[:] = self.w.x.array[self._vmap]
         self.p.x.array[:] = self.w.x.array[self._qmap]

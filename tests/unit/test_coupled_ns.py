@@ -174,3 +174,14 @@ def test_block_solve_that_fails_is_done_again_by_the_lu():
     assert fallback.fluid.lu_count == 3 and fallback.fluid.krylov_its == 2
     speed = np.abs(direct.fluid.u.x.array).max()
     assert np.abs(fallback.fluid.u.x.array - direct.fluid.u.x.array).max() < 1e-12 * speed
+
+
+def test_block_solve_that_fails_above_the_lu_size_stops_the_step(monkeypatch):
+    """Above LU_FALLBACK_MAX unknowns (an LU of the 3-D landslide site took minutes and
+    5 GB a rank) a failed block solve stops the step with a message naming it."""
+    from fedem.fluid import coupled
+    from fedem.fluid.ipcs import SolverDivergedError
+
+    monkeypatch.setattr(coupled, "LU_FALLBACK_MAX", 100)
+    with pytest.raises(SolverDivergedError, match=r"2 FGMRES iterations"):
+        collapsing_column(0.02, 1, linear="block", petsc={"ksp_max_it": 2})
