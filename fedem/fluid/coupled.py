@@ -57,9 +57,11 @@ iterations, 0.6 s against MUMPS' 3.4 s, the whole quick run 28 s against
 iterations, ~7 s, where MUMPS would not fit the step budget at all. The
 iterations grow mildly with the mesh (x1.5 for 16x the unknowns). Zero
 initial guess: the answer depends on A and b only, so a restart continues bit
-for bit. A failed Krylov solve is repeated once with an LU up to
-LU_FALLBACK_MAX unknowns; above, the step fails (SolverDivergedError: the run
-stops with its last checkpoint).
+for bit. A solve that fails in 150 iterations is tried again with ASM and
+ILU(1) blocks on the velocity (BLOCK_ROBUST; the 3-D landslide's grains
+entering the water stalled ILU(0) at 1e-3 of |b|, ILU(1) converged in 17
+iterations), then, up to LU_FALLBACK_MAX unknowns, with an LU; above, the
+step fails (SolverDivergedError: the run stops with its last checkpoint).
 
 Boundary conditions: NoSlip, FreeSlip on axis-aligned planes (normal
 component fixed), Outlet and OpenTop as the natural traction
@@ -110,13 +112,18 @@ REUSE_OPTIONS = {"ksp_type": "gmres", "ksp_rtol": 1e-10, "ksp_atol": 0.0, "ksp_m
                  "pc_factor_mat_solver_type": "mumps"}
 # linear="block" (module docstring): rtol 1e-8 of |b| from a zero guess (1e-10: 20 % more
 # iterations; the VOF fluxes are made conservative whatever the solve leaves)
-BLOCK_OPTIONS = {"ksp_type": "fgmres", "ksp_rtol": 1e-8, "ksp_atol": 0.0, "ksp_max_it": 500,
+BLOCK_OPTIONS = {"ksp_type": "fgmres", "ksp_rtol": 1e-8, "ksp_atol": 0.0, "ksp_max_it": 150,
                  "ksp_gmres_restart": 100, "pc_fieldsplit_type": "schur",
                  "pc_fieldsplit_schur_fact_type": "lower",
                  "pc_fieldsplit_schur_precondition": "selfp",
                  "fieldsplit_u_ksp_type": "preonly", "fieldsplit_u_pc_type": "bjacobi",
                  "fieldsplit_p_ksp_type": "preonly", "fieldsplit_p_pc_type": "hypre",
                  "fieldsplit_p_pc_hypre_type": "boomeramg"}
+# the second try of a failed block solve: ASM with ILU(1) blocks on the velocity (the
+# 3-D landslide's grains entering the water stalled ILU(0) at 1e-3 of |b| in 300
+# iterations; this converged in 17, at about 2.5x ILU(0)'s cost a solve where both do)
+BLOCK_ROBUST = {"ksp_max_it": 500, "fieldsplit_u_pc_type": "asm",
+                "fieldsplit_u_sub_pc_type": "ilu", "fieldsplit_u_sub_pc_factor_levels": 1}
 LINEAR = ("lu", "block")
 # the largest system (unknowns) a failed block solve is redone by an LU: the 3-D landslide
 # site's 267k took > 10 min and 5 GB a rank in MUMPS; above it the run stops instead
@@ -366,8 +373,11 @@ class CoupledNS:
         fields = None
         if self.linear == "block":
             base, fields = BLOCK_OPTIONS, self._fields()
-        self._ksp_args = (prefix, {**base, **(petsc or {})})
+        self._petsc = dict(petsc or {})
+        self._ksp_args = (prefix, {**base, **self._petsc})
         self.ksp = make_ksp(self.comm, self.A, *self._ksp_args, fields=fields)
+        self._robust = None  # linear="block": the second try of a failed solve (BLOCK_ROBUST)
+        self.robust_count = 0  # steps that needed it
         self._lu_fallback = None  # linear="block": the LU a failed Krylov solve falls back on
         self._n_global = self.A.getSize()[0]
         self._new_lu = True
@@ -403,7 +413,19 @@ class CoupledNS:
             x.set(0.0)
             self.ksp.solve(self.b, x)
             self.krylov_its = self.ksp.getIterationNumber()
-            if self.ksp.getConvergedReason() < 0 and self._n_global <= LU_FALLBACK_MAX:
+            if self.ksp.getConvergedReason() < 0:  # again, with ILU(1) blocks
+                if self._robust is None:
+                    self._robust = make_ksp(self.comm, self.A, self._ksp_args[0] + "robust_",
+                                            {**BLOCK_OPTIONS, **BLOCK_ROBUST, **self._petsc},
+                                            fields=self._fields())
+                x.set(0.0)
+                self._robust.solve(self.b, x)
+                self.robust_count += 1
+                self.krylov_its += self._robust.getIterationNumber()
+                failed = self._robust.getConvergedReason() < 0
+            else:
+                failed = False
+            if failed and self._n_global <= LU_FALLBACK_MAX:
                 # once more, directly (where an LU is affordable)
                 if self._lu_fallback is None:
                     self._lu_fallback = make_ksp(self.comm, self.A, self._ksp_args[0] + "lu_",
@@ -412,7 +434,7 @@ class CoupledNS:
                 self._lu_fallback.solve(self.b, x)
                 self._failed = self._lu_fallback.getConvergedReason() < 0
             else:
-                self._failed = self.ksp.getConvergedReason() < 0
+                self._failed = failed
             return
         if not self.reuse_lu:
             self.lu_count += 1
@@ -448,7 +470,8 @@ class CoupledNS:
             raise SolverDivergedError(
                 f"coupled solve failed at step {self.step_count}, t = {self.t:.6g} s "
                 f"(PETSc reason {self.ksp.getConvergedReason()}"
-                + (f", {self.krylov_its} FGMRES iterations" if self.linear == "block" else "")
+                + (f", {self.krylov_its} FGMRES iterations in two tries" if self.linear == "block"
+                   else "")
                 + f"); last CFL {self.last_cfl:.3g}")
         self.w.x.scatter_forward()
         self.u.x.array[:] = self.w.x.array[self._vmap]

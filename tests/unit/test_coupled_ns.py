@@ -167,11 +167,13 @@ def test_block_preconditioner_solves_the_direct_solves_steps_in_3d(top):
 
 
 def test_block_solve_that_fails_is_done_again_by_the_lu():
-    """linear="block" held to 2 iterations (petsc override) cannot converge: every step
-    is then solved by the LU it falls back on, and gives the direct solve's answer."""
+    """linear="block" held to 2 iterations (petsc override, both tries) cannot converge:
+    every step is then solved by the LU it falls back on, and gives the direct solve's
+    answer."""
     direct = collapsing_column(0.02, 3)
     fallback = collapsing_column(0.02, 3, linear="block", petsc={"ksp_max_it": 2})
-    assert fallback.fluid.lu_count == 3 and fallback.fluid.krylov_its == 2
+    assert fallback.fluid.lu_count == 3 and fallback.fluid.robust_count == 3
+    assert fallback.fluid.krylov_its == 4
     speed = np.abs(direct.fluid.u.x.array).max()
     assert np.abs(fallback.fluid.u.x.array - direct.fluid.u.x.array).max() < 1e-12 * speed
 
@@ -183,5 +185,18 @@ def test_block_solve_that_fails_above_the_lu_size_stops_the_step(monkeypatch):
     from fedem.fluid.ipcs import SolverDivergedError
 
     monkeypatch.setattr(coupled, "LU_FALLBACK_MAX", 100)
-    with pytest.raises(SolverDivergedError, match=r"2 FGMRES iterations"):
+    with pytest.raises(SolverDivergedError, match=r"4 FGMRES iterations in two tries"):
         collapsing_column(0.02, 1, linear="block", petsc={"ksp_max_it": 2})
+
+
+def test_block_solve_that_stalls_is_done_again_with_ilu1_blocks(monkeypatch):
+    """A first try held to 2 iterations fails; the second (ASM, ILU(1) blocks, 500
+    iterations) solves every step: no LU, the direct solve's velocities."""
+    from fedem.fluid import coupled
+
+    monkeypatch.setitem(coupled.BLOCK_OPTIONS, "ksp_max_it", 2)
+    direct = collapsing_column(0.02, 3)
+    robust = collapsing_column(0.02, 3, linear="block")
+    assert robust.fluid.robust_count == 3 and robust.fluid.lu_count == 0
+    speed = np.abs(direct.fluid.u.x.array).max()
+    assert np.abs(robust.fluid.u.x.array - direct.fluid.u.x.array).max() < 1e-5 * speed
