@@ -1,17 +1,22 @@
 """Landslide benchmark: the impulse wave of a granular slide against Heller & Hager.
 
-The run of demos/landslide.py (scene demos/scenes/landslide.toml, 2-D planar
-quick variant): JSON ``error`` = |a_M,sim / a_M,HH - 1|, the largest wave
+The run of demos/landslide.py (quick: scene demos/scenes/landslide.toml, the 2-D
+planar variant; full: demos/scenes/landslide_3d.toml, the 3-D variant on the
+gmsh reservoir site): JSON ``error`` = |a_M,sim / a_M,HH - 1|, the largest wave
 amplitude at the near-field gauges against Heller & Hager's (2010)
 a_M/h = 4/9 P^(4/5) of the slide's impulse product at impact; also the slide's
 V_s, thickness s, mass, bulk density, F, S, M, P, the parameters outside the
 relations' validity ranges, cells, steps and wall time. Target 30 %, our
 choice: the relation is an empirical fit through scattered laboratory data
 (the shipped reference gives no band, so this is not the paper's), and the
-quick variant's grains are sub-cell (see the demo).
+grains of both variants are sub-cell (see the demo). The 2-D relation is for a
+slide as wide as its channel; the 3-D variant's slide (b ~ 0.8 m) enters a
+reservoir 3 m wide, and the wave it makes spreads sideways, so there a_M,sim
+falls below the 2-D a_M: the same target is a looser check. The full level
+has not yet run to its end (266 619 unknowns, 8-25 s a step on 2 ranks).
 
-``python -m benchmarks.landslide [--level quick] [--np N]`` appends to
-benchmarks/results/landslide.csv and draws benchmarks/results/landslide_gauges.png.
+``python -m benchmarks.landslide [--level quick|full] [--np N]`` appends to
+benchmarks/results/landslide.csv and draws benchmarks/results/landslide[_3d]_gauges.png.
 """
 
 from __future__ import annotations
@@ -26,14 +31,16 @@ import landslide as case  # noqa: E402
 from benchmarks._common import parse as _parse  # noqa: E402
 from benchmarks._common import report  # noqa: E402
 
-LEVELS = {"quick": {"tol": 0.30}}
+LEVELS = {"quick": {"tol": 0.30, "scene": case.SCENE},
+          "full": {"tol": 0.30, "scene": case.SCENE_3D}}
 
 
 def main(argv=None) -> dict:
     a = parse(argv)
-    r = case.main(["--out", str(case.ROOT / "out" / "landslide_bench")])
-    keys = ("t_impact", "V_s", "s", "mass", "rho_bulk", "F", "S", "M", "D", "P",
-            "a_M", "x_M", "a_sim", "cells")
+    r = case.main(["--out", str(case.ROOT / "out" / f"landslide_bench_{a.level}"),
+                   "--scene", str(LEVELS[a.level]["scene"])])
+    keys = ("t_impact", "V_s", "s", "width", "mass", "rho_bulk", "F", "S", "M", "D", "P",
+            "a_M", "x_M", "a_sim", "cells", "h", "alpha")
     return report("landslide", {
         "case": "landslide", "level": a.level, "resolution": r["resolution"],
         "dofs": r["dofs"], "steps": r["steps"], "wall_s": round(r["wall_s"], 1),

@@ -5,6 +5,18 @@ rock clumps of 2650 kg/m^3 are released in a heap above a 45 degree bank,
 run down it into still water h = 0.25 m deep and push out an impulse wave
 that 18 gauges along the reservoir (every 0.1 m) record.
 
+3-D full variant (--scene demos/scenes/landslide_3d.toml, `python -m
+benchmarks.landslide --level full`): 196 three-sphere rock clumps (~5 cm)
+over the bank of the gmsh reservoir site (meshes/site_landslide.geo: the
+lofted, warped bank of meshes/site_reservoir.geo, 33-34 degrees about the
+slide's axis, rising to 1.8 m; water at 0.7 m), 10 gauges along the centre
+line. The bank's plane, angle, shoreline and the depth over its toe are
+fitted from the mesh's "bank" triangles about the axis (:func:`bank_3d`), the
+slide's width b across it from the grains (M and V_rel are per b, B = b/h),
+and each gauge's amplitude is measured from its own reading at rest (a level
+through tetrahedra reads ~1 cm off). The 2-D relation is for a slide as wide
+as its channel; in the 3 m wide reservoir the wave also spreads sideways.
+
 Reference: Heller & Hager (2010; VAW-Mitteilung 211, demos/reference/
 heller_hager_2010_impulse_waves.csv), the 2-D near-field maximum wave
 amplitude a_M/h = 4/9 P^(4/5) of the impulse product
@@ -73,23 +85,29 @@ from fedem.scene import Scene
 from fedem.simulation import RunStopped, Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENE = ROOT / "demos" / "scenes" / "landslide.toml"
+SCENE = ROOT / "demos" / "scenes" / "landslide.toml"  # 2-D planar, quick
+SCENE_3D = ROOT / "demos" / "scenes" / "landslide_3d.toml"  # 3-D on the gmsh site, full
 REFERENCE = ROOT / "demos" / "reference" / "heller_hager_2010_impulse_waves.csv"
 RESULTS = ROOT / "benchmarks" / "results"
 G, RHO_W = 9.81, 1000.0
 
 
-FRAMES = (0.3, 0.5, 0.65, 0.8, 1.0, 1.2)  # s: the PNG sequence (out/.../frames)
+FRAMES = (0.3, 0.5, 0.65, 0.8, 1.0, 1.2)  # s: the PNG sequence (out/.../frames), 2-D
+FRAMES_3D = (0.3, 0.6, 0.8, 1.0, 1.3, 1.6)  # s, 3-D
+CAMERA_3D = [(-1.6, -3.6, 3.6), (2.4, 1.5, 0.6), (0.0, 0.0, 1.0)]  # the bank and the basin
 
 
 class Landslide(Simulation):
     """The scene's Simulation, recording the slide's centroid each step (SI) and a
     picture of the water and the grains at each of `frames` (s) it passes."""
 
-    def __init__(self, scene, out, frames=FRAMES, **kw):
+    def __init__(self, scene, out, frames=None, **kw):
         super().__init__(scene, out, **kw)
-        self.track = []  # (t, x_c, y_c, u_c, v_c)
-        self.snap = None  # the grains at impact: (t, positions (n, 2), speeds)
+        self.gdim = scene.gdim
+        if frames is None:
+            frames = FRAMES if self.gdim == 2 else FRAMES_3D
+        self.track = []  # (t, centroid (gdim), its velocity (gdim))
+        self.snap = None  # the grains at impact: (t, positions (n, gdim), centroid velocity)
         from fedem import viz
 
         problem = viz.offscreen_problem() if frames else None
@@ -99,26 +117,31 @@ class Landslide(Simulation):
         self.pngs = []
 
     def frame(self) -> None:
-        """The water fraction (alpha = 0.5 line) and the grains now (PNG; collective)."""
+        """The water fraction (the alpha = 0.5 line, or surface in 3-D) and the grains
+        now (PNG; collective)."""
         from fedem import viz
 
         c = self.dem.clumps
+        d = self.gdim
+        kw = ({"window_size": (1300, 560), "scalar_bar": False} if d == 2 else
+              {"window_size": (1200, 760), "camera": CAMERA_3D})
         png = viz.render_fields(self.flow.vof.alpha, self.out / "frames" / f"t{self.t:.3f}.png",
-                                scalar="alpha", clim=(0, 1), window_size=(1300, 560),
-                                bodies=(c.sphere_positions()[:, :2], c.radius),
-                                scalar_bar=False, title=f"t = {self.t:.2f} s")
+                                scalar="alpha", clim=(0, 1),
+                                bodies=(c.sphere_positions()[:, :d], c.radius),
+                                title=f"t = {self.t:.2f} s", **kw)
         self.pngs.append(png)
 
     def step(self) -> None:
         c = self.dem.clumps
-        before = c.mass @ c.x[:, 1] / c.mass.sum()
+        d = self.gdim
+        before = c.mass @ c.x[:, d - 1] / c.mass.sum()
         super().step()
         m = c.mass / c.mass.sum()
-        xc, vc = m @ c.x[:, :2], m @ c.v[:, :2]
+        xc, vc = m @ c.x[:, :d], m @ c.v[:, :d]
         self.track.append((self.t, *xc, *vc))
         level = self.scene.phases.initial.level
-        if self.snap is None and before >= level > xc[1]:
-            self.snap = (self.t, c.sphere_positions()[:, :2].copy(), vc.copy())
+        if self.snap is None and before >= level > xc[d - 1]:
+            self.snap = (self.t, c.sphere_positions()[:, :d].copy(), vc.copy())
         while self.frames and self.t >= self.frames[0]:
             self.frames.pop(0)
             self.frame()
@@ -153,34 +176,81 @@ def validity() -> dict:
     return out
 
 
-def slide_at_impact(sim: Landslide, alpha_deg: float, y_top: float) -> dict:
-    """V_s, s, bulk area and density of the slide when its centroid reached the level."""
+def bank_2d(scene) -> dict:
+    """The flume's bank (a line at ramp_angle through its top corner): the still
+    water depth h (m), the angle alpha (degrees), a point p0 on it and its unit
+    normal n into the fluid, and the shoreline x (m)."""
+    p = scene.domain.params
+    h, alpha = scene.phases.initial.level, p["ramp_angle"]
+    a = math.radians(alpha)
+    y_top = p["ramp_length"] * math.sin(a)
+    return {"h": h, "alpha": alpha, "p0": np.array([0.0, y_top]),
+            "n": np.array([math.sin(a), math.cos(a)]),
+            "x_shore": (y_top - h) / math.tan(a)}
+
+
+def bank_3d(walls, level: float, y_axis: float, half: float = 0.4) -> dict:
+    """The site's bank about the slide's axis y = y_axis, from the mesh's "bank"
+    triangles (fedem.mesh Walls): the plane z = c0 + c1 x + c2 y fitted (area-weighted
+    least squares) to those within `half` (m) of the axis around the water line
+    (level - 0.2 m to level + 0.3 m: where the slide enters), its angle alpha
+    (degrees) and unit normal n into the fluid, the shoreline x on the axis, and the
+    still water depth h over the bank's toe there (level - the lowest bank vertex
+    within 0.15 m of the axis)."""
+    faces = walls.faces[walls.tag == walls.names["bank"]]
+    tri = walls.vertices[faces]  # (nf, 3, 3)
+    cen = tri.mean(axis=1)
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    near = np.abs(cen[:, 1] - y_axis) <= half
+    band = near & (cen[:, 2] >= level - 0.2) & (cen[:, 2] <= level + 0.3)
+    if band.sum() < 3:
+        raise RuntimeError("landslide: no bank triangles around the water line on the axis")
+    w = np.sqrt(area[band])
+    A = np.column_stack([np.ones(band.sum()), cen[band, 0], cen[band, 1]])
+    c0, c1, c2 = np.linalg.lstsq(A * w[:, None], cen[band, 2] * w, rcond=None)[0]
+    n = np.array([-c1, -c2, 1.0]) / math.sqrt(1.0 + c1 * c1 + c2 * c2)
+    toe = walls.vertices[faces[np.abs(cen[:, 1] - y_axis) <= 0.15].ravel(), 2].min()
+    return {"h": level - float(toe), "alpha": math.degrees(math.atan(math.hypot(c1, c2))),
+            "p0": np.array([0.0, 0.0, c0]), "n": n,
+            "x_shore": (level - c0 - c2 * y_axis) / c1}
+
+
+def slide_at_impact(sim: Landslide, bank: dict) -> dict:
+    """V_s, s, bulk size and density of the slide when its centroid reached the level
+    (2-D: per metre; 3-D: its width b across the bank, the grains' 5th to 95th
+    percentile range of y plus a grain diameter, the core of the slide: a few
+    grains run out sideways)."""
     if sim.snap is None:
         raise RuntimeError("the slide's centroid never reached the still-water level; "
                            "run longer (--end)")
     t, pts, vc = sim.snap
     c = sim.dem.clumps
     r = float(np.median(c.radius))
-    a = math.radians(alpha_deg)
-    n = np.array([math.sin(a), math.cos(a)])  # bank normal (into the fluid)
-    dist = (pts - np.array([0.0, y_top])) @ n  # distance from the bank line
+    dist = (pts - bank["p0"]) @ bank["n"]  # distance from the bank
     thickness = float(np.percentile(dist, 95) + r)
     hull = ConvexHull(pts)
-    area = hull.volume + hull.area * r + math.pi * r * r  # hull grown by r (2-D)
+    if pts.shape[1] == 2:  # hull grown by r (Steiner): area + perimeter r + pi r^2
+        bulk, width = hull.volume + hull.area * r + math.pi * r * r, 1.0
+    else:  # volume + surface r (+ the mean-curvature term, neglected) + 4/3 pi r^3
+        bulk = hull.volume + hull.area * r + 4.0 / 3.0 * math.pi * r**3
+        width = float(np.percentile(pts[:, 1], 95) - np.percentile(pts[:, 1], 5) + 2 * r)
     mass = float(c.mass.sum())
     return {"t_impact": t, "V_s": float(np.linalg.norm(vc)), "s": thickness,
-            "bulk_area": area, "mass": mass, "rho_bulk": mass / area}
+            "bulk": bulk, "width": width, "mass": mass, "rho_bulk": mass / bulk}
 
 
 def impulse_product(slide: dict, h: float, alpha_deg: float) -> dict:
-    """Heller & Hager's dimensionless parameters, P and the near-field a_M (m)."""
+    """Heller & Hager's dimensionless parameters, P and the near-field a_M (m);
+    M and V_rel per slide width b (2-D: per metre), B = b/h in 3-D."""
+    b = slide["width"]
     F = slide["V_s"] / math.sqrt(G * h)
     S = slide["s"] / h
-    M = slide["mass"] / (RHO_W * h * h)
+    M = slide["mass"] / (RHO_W * b * h * h)
     P = F * math.sqrt(S) * M**0.25 * math.sqrt(math.cos(math.radians(6.0 * alpha_deg / 7.0)))
-    return {"F": F, "S": S, "M": M, "D": slide["rho_bulk"] / RHO_W,
-            "V_rel": slide["bulk_area"] / (h * h), "P": P,
-            "a_M": 4.0 / 9.0 * P**0.8 * h, "x_M": 5.5 * math.sqrt(P) * h}
+    out = {"F": F, "S": S, "M": M, "D": slide["rho_bulk"] / RHO_W,
+           "V_rel": slide["bulk"] / (b * h * h), "P": P,
+           "a_M": 4.0 / 9.0 * P**0.8 * h, "x_M": 5.5 * math.sqrt(P) * h}
+    return out
 
 
 def gauges(series: Path, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -201,12 +271,14 @@ def main(argv=None) -> dict:
     if a.end is not None:
         import dataclasses
         scene = dataclasses.replace(scene, time=dataclasses.replace(scene.time, end=a.end))
-    p = scene.domain.params
-    h, alpha = scene.phases.initial.level, p["ramp_angle"]
-    y_top = p["ramp_length"] * math.sin(math.radians(alpha))
-    x_shore = (y_top - h) / math.tan(math.radians(alpha))  # where the bank meets the water
     tic, cpu0 = time.perf_counter(), time.process_time()
     sim = Landslide(scene.validate(), a.out)
+    g = scene.output.gauges[0]
+    level = scene.phases.initial.level
+    bank = (bank_2d(scene) if scene.gdim == 2 else
+            bank_3d(sim.domain.walls, level, y_axis=g.start[1]))
+    h, alpha, x_shore = bank["h"], bank["alpha"], bank["x_shore"]
+    tag = "" if scene.gdim == 2 else "_3d"  # the result files of the 3-D variant
     try:
         result = sim.run()
     except RunStopped as e:  # the run's one-line message, its last checkpoint kept
@@ -215,9 +287,10 @@ def main(argv=None) -> dict:
     # CPU seconds of the busiest rank: what the wall time is on an idle machine with a
     # core per rank (our runs often shared the cores)
     cpu = MPI.COMM_WORLD.allreduce(time.process_time() - cpu0, op=MPI.MAX)
-    slide = slide_at_impact(sim, alpha, y_top)
+    slide = slide_at_impact(sim, bank)
     hh = impulse_product(slide, h, alpha)
-    g = scene.output.gauges[0]
+    if scene.gdim == 3:
+        hh["B"] = slide["width"] / h
     xs = np.linspace(g.start[0], g.end[0], g.n)
     names = [f"eta_{g.name}_{i}" for i in range(g.n)]
     t, eta = gauges(Path(a.out) / "series.csv", names)
@@ -225,11 +298,14 @@ def main(argv=None) -> dict:
     near = (X >= 2.7) & (xs - x_shore <= max(hh["x_M"], 2.7 * h) + 1e-9)
     if not near.any():  # the near field ends before the first gauge: take the first
         near = X == X[X >= 2.7].min()
-    amp = eta - h
+    # the elevation above each gauge's own reading at rest: a vertical line through the
+    # tetrahedra of a level that cuts them reads the still level to ~1 cm at h = 6 cm
+    # (DG0 fractions; 2-D: the mesh conforms to the level, so it reads it exactly)
+    amp = eta - eta[0]
     a_sim = float(amp[:, near].max())
     err = abs(a_sim / hh["a_M"] - 1.0)
     ranges = validity()
-    outside = {k: v for k, v in hh.items() if k in ranges
+    outside = {k: v for k, v in {**hh, "alpha_deg": alpha}.items() if k in ranges
                and not ranges[k][0] <= v <= ranges[k][1]}
     if MPI.COMM_WORLD.rank == 0:
         import matplotlib
@@ -250,27 +326,33 @@ def main(argv=None) -> dict:
         ax.grid(alpha=0.3)
         fig.tight_layout()
         RESULTS.mkdir(parents=True, exist_ok=True)
-        png = RESULTS / "landslide_gauges.png"
+        png = RESULTS / f"landslide{tag}_gauges.png"
         fig.savefig(png, dpi=110)
         plt.close(fig)
         print(f"{result['steps']} steps, {wall:.0f} s wall ({cpu:.0f} CPU s on the busiest of "
               f"{MPI.COMM_WORLD.size} ranks), reason {result['reason']}")
+        per = "/m" if scene.gdim == 2 else ""
+        print(f"bank: h {h:.3f} m, alpha {alpha:.1f} deg, shoreline x {x_shore:.3f} m")
         print(f"slide at impact (t = {slide['t_impact']:.3f} s): V_s {slide['V_s']:.2f} m/s, "
-              f"s {slide['s'] * 100:.1f} cm, bulk {slide['bulk_area'] * 1e4:.0f} cm^2/m, "
-              f"{slide['mass']:.1f} kg/m, rho_bulk {slide['rho_bulk']:.0f} kg/m^3")
+              f"s {slide['s'] * 100:.1f} cm, bulk {slide['bulk']:.4f} m^{4 - scene.gdim}{per}, "
+              + (f"width {slide['width']:.2f} m, " if scene.gdim == 3 else "")
+              + f"{slide['mass']:.1f} kg{per}, rho_bulk {slide['rho_bulk']:.0f} kg/m^3")
         print("Heller & Hager: " + ", ".join(f"{k} {v:.3g}" for k, v in hh.items()))
         print("outside the validity ranges: " + (", ".join(
             f"{k} = {v:.3g} not in [{ranges[k][0]}, {ranges[k][1]}]" for k, v in outside.items())
             or "none"))
         if sim.pngs:
             print(f"PNG sequence: {sim.pngs[0].parent}; montage "
-                  f"{montage(sim.pngs, RESULTS / 'landslide_frames.png')}")
+                  f"{montage(sim.pngs, RESULTS / f'landslide{tag}_frames.png')}")
         print(f"max wave amplitude in the near field a_M = {a_sim * 100:.2f} cm against "
               f"{hh['a_M'] * 100:.2f} cm (Heller & Hager): error {100 * err:.1f} %; {png}")
     msh = sim.domain.mesh
     cells = msh.topology.index_map(msh.topology.dim).size_global
-    res = f"h {p['h_surface'] * 100:g} cm at the surface, {p['h'] * 100:g} cm elsewhere"
+    p = scene.domain.params
+    res = (f"h {p['h_surface'] * 100:g} cm at the surface, {p['h'] * 100:g} cm elsewhere"
+           if scene.gdim == 2 else f"{Path(scene.domain.file).name}")
     return {**result, "wall_s": wall, "cpu_s": cpu, **slide, **hh, "a_sim": a_sim, "error": err,
+            "h": h, "alpha": alpha,
             "outside": outside, "cells": cells, "dofs": sim.flow.fluid.n_dofs,
             "resolution": f"{res} ({cells} cells)"}
 

@@ -248,7 +248,8 @@ def test_fedem_check_bad_toml_exit_2(tmp_path):
     assert "not valid TOML" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
-@pytest.mark.parametrize("name", ["dam_break.toml", "falling_sphere.toml", "landslide.toml"])
+@pytest.mark.parametrize("name", ["dam_break.toml", "falling_sphere.toml", "landslide.toml",
+                                  "landslide_3d.toml"])
 def test_demo_scenes_check_ok(name):
     r = fedem("check", f"demos/scenes/{name}")
     assert r.returncode == 0, r.stderr

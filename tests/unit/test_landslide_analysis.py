@@ -1,0 +1,87 @@
+"""demos/landslide.py's analysis of the slide at impact, on known geometry: the bank
+of the 2-D flume and of the 3-D gmsh site (angle, shoreline, depth at the toe), and
+the thickness, width and bulk of a slab of grains lying on a bank."""
+
+import math
+import sys
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from fedem import mesh
+from fedem.scene import Scene
+from tests.conftest import ROOT
+
+sys.path.insert(0, str(ROOT / "demos"))
+import landslide as demo  # noqa: E402
+
+
+def test_flume_bank_is_the_scenes_ramp():
+    s = Scene.from_toml(demo.SCENE)
+    b = demo.bank_2d(s)
+    p = s.domain.params
+    a = math.radians(p["ramp_angle"])
+    assert b["h"] == 0.25 and b["alpha"] == 45.0
+    assert b["x_shore"] == pytest.approx((p["ramp_length"] * math.sin(a) - 0.25) / math.tan(a))
+    # the point on the bank at the shoreline lies on the still level
+    on = b["p0"] + np.array([b["x_shore"], b["x_shore"] * math.tan(a) * -1.0])
+    assert on[1] == pytest.approx(0.25) and np.linalg.norm(b["n"]) == pytest.approx(1.0)
+
+
+def test_site_bank_fitted_from_the_mesh_matches_the_geo():
+    """meshes/site_landslide.geo lofts the bank through sections at y = 1 m (33 deg,
+    toe at z = 0.12 m) and y = 2 m (34 deg, toe 0.16 m) from z = 1.8 m; about the axis
+    y = 1.5 m the fitted plane's angle, the shoreline of the level 0.7 m and the depth
+    over the toe lie between the two sections' values."""
+    s = Scene.from_toml(demo.SCENE_3D)
+    dom = mesh.load(s.mesh_file())
+    b = demo.bank_3d(dom.walls, 0.7, y_axis=1.5)
+    assert 33.0 - 0.3 <= b["alpha"] <= 34.0 + 0.3
+    lo, hi = (1.8 - 0.7) / math.tan(math.radians(34.0)), (1.8 - 0.7) / math.tan(math.radians(33.0))
+    assert lo - 0.03 <= b["x_shore"] <= hi + 0.03
+    assert 0.7 - 0.16 - 0.02 <= b["h"] <= 0.7 - 0.12 + 0.02
+    assert b["n"][2] > 0.8 and np.linalg.norm(b["n"]) == pytest.approx(1.0)
+
+
+def test_slab_of_grains_on_a_bank_gives_its_thickness_width_and_bulk():
+    """Grains filling a slab 0.1 m thick, 0.8 m wide and 0.5 m long on a 30 degree plane
+    (3-D): the 95th percentile of their distance from the plane plus a radius is the
+    thickness, their 5th-95th percentile range of y plus 2 r the width (its core),
+    the hull grown by r the bulk."""
+    rng = np.random.default_rng(1)
+    a = math.radians(30.0)
+    t = np.array([math.cos(a), 0.0, -math.sin(a)])  # down the bank
+    n = np.array([math.sin(a), 0.0, math.cos(a)])  # its normal, into the fluid
+    r, k = 0.01, 4000
+    u, w, d = rng.uniform(0, 0.5, k), rng.uniform(1.1, 1.9, k), rng.uniform(r, 0.1 - r, k)
+    pts = u[:, None] * t + d[:, None] * n
+    pts[:, 1] = w
+    clumps = SimpleNamespace(radius=np.full(k, r), mass=np.full(k, 0.01))
+    sim = SimpleNamespace(snap=(0.9, pts, np.array([1.0, 0.0, -1.0])),
+                          dem=SimpleNamespace(clumps=clumps))
+    bank = {"p0": np.zeros(3), "n": n}
+    sl = demo.slide_at_impact(sim, bank)
+    assert sl["V_s"] == pytest.approx(math.sqrt(2.0)) and sl["t_impact"] == 0.9
+    assert sl["s"] == pytest.approx(0.1, abs=0.006)  # P95 of U(r, 0.1 - r) + r
+    assert sl["width"] == pytest.approx(0.9 * 0.8 + 2 * r, abs=0.02)  # P95 - P5 + 2r
+    assert sl["bulk"] == pytest.approx(0.5 * 0.8 * 0.1, rel=0.08)
+    assert sl["mass"] == pytest.approx(40.0) and sl["rho_bulk"] == pytest.approx(40.0 / sl["bulk"])
+
+
+def test_slab_of_discs_on_a_bank_gives_its_thickness_and_area():
+    """2-D (per metre): discs filling a strip 0.05 m thick and 0.4 m long on a 45 degree
+    bank; the width is 1 m by definition."""
+    rng = np.random.default_rng(2)
+    a = math.radians(45.0)
+    t, n = np.array([math.cos(a), -math.sin(a)]), np.array([math.sin(a), math.cos(a)])
+    r, k = 0.004, 3000
+    pts = rng.uniform(0, 0.4, k)[:, None] * t + rng.uniform(r, 0.05 - r, k)[:, None] * n
+    clumps = SimpleNamespace(radius=np.full(k, r), mass=np.full(k, 0.002))
+    sim = SimpleNamespace(snap=(0.6, pts, np.array([1.2, -1.2])),
+                          dem=SimpleNamespace(clumps=clumps))
+    sl = demo.slide_at_impact(sim, {"p0": np.zeros(2), "n": n})
+    assert sl["width"] == 1.0 and sl["s"] == pytest.approx(0.05, abs=0.003)
+    assert sl["bulk"] == pytest.approx(0.4 * 0.05, rel=0.1)
+    hh = demo.impulse_product(sl, 0.25, 45.0)
+    assert hh["M"] == pytest.approx(6.0 / (1000.0 * 0.25**2))
