@@ -13,7 +13,7 @@ grains of both variants are sub-cell (see the demo). The 2-D relation is for a
 slide as wide as its channel; the 3-D variant's slide (b ~ 0.8 m) enters a
 reservoir 3 m wide, and the wave it makes spreads sideways, so there a_M,sim
 falls below the 2-D a_M: the same target is a looser check. The full level
-has not yet run to its end (266 619 unknowns, 8-25 s a step on 2 ranks).
+has not yet run to its end (266 619 unknowns, ~10-35 s a step on 2 ranks).
 
 ``python -m benchmarks.landslide [--level quick|full] [--np N]`` appends to
 benchmarks/results/landslide.csv and draws benchmarks/results/landslide[_3d]_gauges.png.
