@@ -38,6 +38,7 @@ inertia with bodies); the quick variant's grains span only 0.5-1.3 cells, so
 their drag in water is what the projection of sub-cell bodies gives, not a
 resolved one. Outputs (ParaView fields, bodies, series.csv) go to out/landslide.
 Run: mpirun -n 2 python demos/landslide.py [--end T] [--out DIR] [--scene FILE]
+[--restart DIR] (a run's wall and CPU times then count from the restart)
 (`make demo`; serially without mpirun); it draws the gauge records to
 benchmarks/results/landslide_gauges.png and pictures of the water and the grains
 at FRAMES to out/landslide/frames (montage: benchmarks/results/landslide_frames.png).
@@ -266,13 +267,15 @@ def main(argv=None) -> dict:
     ap.add_argument("--end", type=float, default=None, help="simulated time (s)")
     ap.add_argument("--out", default=str(ROOT / "out" / "landslide"))
     ap.add_argument("--scene", default=str(SCENE), help="a variant of the scene file")
+    ap.add_argument("--restart", default=None,
+                    help="continue the run whose outputs are in this directory (its checkpoint)")
     a = ap.parse_args(argv)
     scene = Scene.from_toml(a.scene)
     if a.end is not None:
         import dataclasses
         scene = dataclasses.replace(scene, time=dataclasses.replace(scene.time, end=a.end))
     tic, cpu0 = time.perf_counter(), time.process_time()
-    sim = Landslide(scene.validate(), a.out)
+    sim = Landslide(scene.validate(), a.out, restart=a.restart)
     g = scene.output.gauges[0]
     level = scene.phases.initial.level
     bank = (bank_2d(scene) if scene.gdim == 2 else
