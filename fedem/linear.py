@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from petsc4py import PETSc
 
-
 KEPT = ("mat_", "fieldsplit_", "sub_")  # options read at set-up (make_ksp's docstring)
 
 
