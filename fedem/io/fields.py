@@ -59,7 +59,7 @@ class FieldWriter:
                 path = self.dir / f"{tag}_{segment:03d}.xdmf"
                 self.writers.append(dfx.field_writer(msh.comm, str(path), msh, funcs))
                 self.tags.append(tag)
-        self.rank0 = msh.comm.rank == 0
+        self.rank0, self.segment = msh.comm.rank == 0, segment
 
     def write(self, t: float) -> None:
         """Write every field at time t (s), and (XDMF) the index of all segments."""
@@ -70,7 +70,7 @@ class FieldWriter:
             w.write(t)
         if self.rank0:
             for tag in self.tags:
-                merge_segments(self.dir, tag)
+                merge_segments(self.dir, tag, last=self.segment)
 
     def close(self) -> None:
         for w in self.writers:
@@ -78,14 +78,16 @@ class FieldWriter:
         self.writers = []
 
 
-def merge_segments(directory, tag: str) -> Path | None:
+def merge_segments(directory, tag: str, last: int | None = None) -> Path | None:
     """Write directory/<tag>.xdmf: the time series of the XDMF segments
-    <tag>_000.xdmf, <tag>_001.xdmf, ... as one, each output time once (a
-    segment's outputs from the next segment's first time on are dropped) and
-    each on its own segment's mesh and HDF5 data (referenced, not copied).
-    None (and nothing written) where the segments are not XDMF (VTX)."""
+    <tag>_000.xdmf, <tag>_001.xdmf, ... up to segment `last` (a new run in an old
+    output directory leaves the old run's later segments out) as one, each output
+    time once (a segment's outputs from the next segment's first time on are
+    dropped) and each on its own segment's mesh and HDF5 data (referenced, not
+    copied). None (and nothing written) where the segments are not XDMF (VTX)."""
     d = Path(directory)
-    files = sorted(d.glob(f"{tag}_[0-9][0-9][0-9].xdmf"))
+    files = sorted(f for f in d.glob(f"{tag}_[0-9][0-9][0-9].xdmf")
+                   if last is None or int(f.stem[-3:]) <= last)
     if not files:
         return None
     segments = []  # (mesh Grid, {name: [(t, Grid), ...]}) per segment
