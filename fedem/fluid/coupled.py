@@ -407,7 +407,8 @@ class CoupledNS:
 
     def _linear_solve(self) -> None:
         """Solve A w = b: a new LU each step, (reuse_lu) GMRES on a kept one, or
-        (linear="block") FGMRES on the block preconditioner, then an LU if that failed."""
+        (linear="block") FGMRES on the block preconditioner; if that fails, again with
+        ASM / ILU(1) velocity blocks, then (up to LU_FALLBACK_MAX unknowns) an LU."""
         x = dfx.petsc_vec(self.w)
         if self.linear == "block":
             x.set(0.0)
