@@ -31,7 +31,9 @@ Cases (``--case``):
   0.108 / 0.127 / 0.177 m from coarse to fine, the differences growing: not
   yet in the asymptotic range (the coarse bodies are braked harder), no GCI;
   the water held in the clump's cells falls from 3.1e-3 to 2.5e-3 and 1.7e-3
-  of the tank's.
+  of the tank's. Full (1 296 s): 0.127 / 0.177 / 0.206 m, monotone, order
+  1.35, extrapolated 0.246 m, GCI 24 %; the held water 2.5e-3 / 1.7e-3 /
+  1.1e-3, extrapolated to 0 (-7e-4, within its GCI).
 
 ``python -m benchmarks.grid_convergence [--case falling_sphere|clump_drop]
 [--level quick|full] [--np N]`` appends to benchmarks/results/grid_convergence.csv.
