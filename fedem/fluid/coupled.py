@@ -370,16 +370,15 @@ class CoupledNS:
         self.A = dfx.fem_petsc.create_matrix(self.a_form)
         self.b = dfx.fem_petsc.create_vector(self.L_form)
         base = REUSE_OPTIONS if self.reuse_lu else LU_OPTIONS
-        fields = None
+        self._split = None  # linear="block": the velocity and pressure rows
         if self.linear == "block":
-            base, fields = BLOCK_OPTIONS, self._fields()
+            base, self._split = BLOCK_OPTIONS, self._fields()
         self._petsc = dict(petsc or {})
         self._ksp_args = (prefix, {**base, **self._petsc})
-        self.ksp = make_ksp(self.comm, self.A, *self._ksp_args, fields=fields)
+        self.ksp = make_ksp(self.comm, self.A, *self._ksp_args, fields=self._split)
         self._robust = None  # linear="block": the second try of a failed solve (BLOCK_ROBUST)
         self.robust_count = 0  # steps that needed it
         self._lu_fallback = None  # linear="block": the LU a failed Krylov solve falls back on
-        self._n_global = self.A.getSize()[0]
         self._new_lu = True
 
     def _fields(self) -> list:
@@ -405,42 +404,16 @@ class CoupledNS:
             self.ksp = make_ksp(self.comm, self.A, *self._ksp_args)
         self._new_lu = True
 
-    def _linear_solve(self) -> None:
+    def _linear_solve(self) -> bool:
         """Solve A w = b: a new LU each step, (reuse_lu) GMRES on a kept one, or
-        (linear="block") FGMRES on the block preconditioner; if that fails, again with
-        ASM / ILU(1) velocity blocks, then (up to LU_FALLBACK_MAX unknowns) an LU."""
+        (linear="block") FGMRES on the block preconditioner. True if it failed."""
         x = dfx.petsc_vec(self.w)
         if self.linear == "block":
-            x.set(0.0)
-            self.ksp.solve(self.b, x)
-            self.krylov_its = self.ksp.getIterationNumber()
-            if self.ksp.getConvergedReason() < 0:  # again, with ILU(1) blocks
-                if self._robust is None:
-                    self._robust = make_ksp(self.comm, self.A, self._ksp_args[0] + "robust_",
-                                            {**BLOCK_OPTIONS, **BLOCK_ROBUST, **self._petsc},
-                                            fields=self._fields())
-                x.set(0.0)
-                self._robust.solve(self.b, x)
-                self.robust_count += 1
-                self.krylov_its += self._robust.getIterationNumber()
-                failed = self._robust.getConvergedReason() < 0
-            else:
-                failed = False
-            if failed and self._n_global <= LU_FALLBACK_MAX:
-                # once more, directly (where an LU is affordable)
-                if self._lu_fallback is None:
-                    self._lu_fallback = make_ksp(self.comm, self.A, self._ksp_args[0] + "lu_",
-                                                 LU_OPTIONS)
-                self.lu_count += 1
-                self._lu_fallback.solve(self.b, x)
-                self._failed = self._lu_fallback.getConvergedReason() < 0
-            else:
-                self._failed = failed
-            return
+            return self._block_solve(x)
         if not self.reuse_lu:
             self.lu_count += 1
             self.ksp.solve(self.b, x)
-            return
+            return self.ksp.getConvergedReason() < 0
         pc = self.ksp.getPC()
         for new in ((True,) if self._new_lu else (False, True)):
             pc.setReusePreconditioner(not new)
@@ -454,6 +427,35 @@ class CoupledNS:
             if self.ksp.getConvergedReason() > 0:
                 break
         self._new_lu = self.ksp.getIterationNumber() > self.reuse_lu
+        return self.ksp.getConvergedReason() < 0
+
+    def _block_solve(self, x) -> bool:
+        """linear="block": FGMRES on the block preconditioner from zero; if that fails,
+        again with ASM / ILU(1) velocity blocks, then (up to LU_FALLBACK_MAX unknowns)
+        an LU. True if all failed."""
+        x.set(0.0)
+        self.ksp.solve(self.b, x)
+        self.krylov_its = self.ksp.getIterationNumber()
+        if self.ksp.getConvergedReason() > 0:
+            return False
+        if self._robust is None:  # again, with ILU(1) blocks
+            self._robust = make_ksp(self.comm, self.A, self._ksp_args[0] + "robust_",
+                                    {**BLOCK_OPTIONS, **BLOCK_ROBUST, **self._petsc},
+                                    fields=self._split)
+        x.set(0.0)
+        self._robust.solve(self.b, x)
+        self.robust_count += 1
+        self.krylov_its += self._robust.getIterationNumber()
+        if self._robust.getConvergedReason() > 0:
+            return False
+        if self.A.getSize()[0] > LU_FALLBACK_MAX:
+            return True
+        if self._lu_fallback is None:  # once more, directly (where an LU is affordable)
+            self._lu_fallback = make_ksp(self.comm, self.A, self._ksp_args[0] + "lu_",
+                                         LU_OPTIONS)
+        self.lu_count += 1
+        self._lu_fallback.solve(self.b, x)
+        return self._lu_fallback.getConvergedReason() < 0
 
     def step(self, dt: float | None = None) -> StepInfo:
         """Advance one step of size dt (s; default from the time-stepping rule)."""
@@ -465,9 +467,7 @@ class CoupledNS:
         dfx.fem_petsc.assemble_matrix(A, self.a_form, self.bcs)
         A.assemble()
         self._assemble_rhs(self.b, self.L_form, self.a_form, self.bcs)
-        self._linear_solve()
-        failed = self._failed if self.linear == "block" else self.ksp.getConvergedReason() < 0
-        if failed:
+        if self._linear_solve():
             raise SolverDivergedError(
                 f"coupled solve failed at step {self.step_count}, t = {self.t:.6g} s "
                 f"(PETSc reason {self.ksp.getConvergedReason()}"
