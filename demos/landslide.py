@@ -248,10 +248,9 @@ def impulse_product(slide: dict, h: float, alpha_deg: float) -> dict:
     S = slide["s"] / h
     M = slide["mass"] / (RHO_W * b * h * h)
     P = F * math.sqrt(S) * M**0.25 * math.sqrt(math.cos(math.radians(6.0 * alpha_deg / 7.0)))
-    out = {"F": F, "S": S, "M": M, "D": slide["rho_bulk"] / RHO_W,
-           "V_rel": slide["bulk"] / (b * h * h), "P": P,
-           "a_M": 4.0 / 9.0 * P**0.8 * h, "x_M": 5.5 * math.sqrt(P) * h}
-    return out
+    return {"F": F, "S": S, "M": M, "D": slide["rho_bulk"] / RHO_W,
+            "V_rel": slide["bulk"] / (b * h * h), "P": P,
+            "a_M": 4.0 / 9.0 * P**0.8 * h, "x_M": 5.5 * math.sqrt(P) * h}
 
 
 def gauges(series: Path, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
