@@ -99,16 +99,23 @@ CAMERA_3D = [(-1.6, -3.6, 3.6), (2.4, 1.5, 0.6), (0.0, 0.0, 1.0)]  # the bank an
 
 
 class Landslide(Simulation):
-    """The scene's Simulation, recording the slide's centroid each step (SI) and a
-    picture of the water and the grains at each of `frames` (s) it passes."""
+    """The scene's Simulation, recording the grains when the slide's centroid passes
+    the still-water level (SI) and a picture of the water and the grains at each of
+    `frames` (s) it passes."""
 
     def __init__(self, scene, out, frames=None, **kw):
         super().__init__(scene, out, **kw)
         self.gdim = scene.gdim
         if frames is None:
             frames = FRAMES if self.gdim == 2 else FRAMES_3D
-        self.track = []  # (t, centroid (gdim), its velocity (gdim))
-        self.snap = None  # the grains at impact: (t, positions (n, gdim), centroid velocity)
+        # the grains at impact: (t, positions (n, gdim), centroid velocity); kept in
+        # the out directory too, so that a run restarted after the impact still has it
+        self.snap = None
+        self.snap_file = self.out / "impact.npz"
+        if kw.get("restart") is not None and self.snap_file.exists():
+            z = np.load(self.snap_file)
+            if float(z["t"]) <= self.t:
+                self.snap = (float(z["t"]), z["pts"], z["vc"])
         from fedem import viz
 
         problem = viz.offscreen_problem() if frames else None
@@ -139,10 +146,11 @@ class Landslide(Simulation):
         super().step()
         m = c.mass / c.mass.sum()
         xc, vc = m @ c.x[:, :d], m @ c.v[:, :d]
-        self.track.append((self.t, *xc, *vc))
         level = self.scene.phases.initial.level
         if self.snap is None and before >= level > xc[d - 1]:
             self.snap = (self.t, c.sphere_positions()[:, :d].copy(), vc.copy())
+            if self.comm.rank == 0:  # the DEM state is the same on every rank
+                np.savez(self.snap_file, t=self.t, pts=self.snap[1], vc=vc)
         while self.frames and self.t >= self.frames[0]:
             self.frames.pop(0)
             self.frame()

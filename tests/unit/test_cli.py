@@ -38,11 +38,14 @@ def test_mesh_bad_file_is_one_line_exit_2():
     assert "missing.geo" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
-@pytest.mark.parametrize("name, end", [("dam_break", 0.005), ("grains", 0.01)])
+@pytest.mark.parametrize("name, end", [("dam_break", 0.005), ("grains", 0.01),
+                                       ("falling_sphere", 0.05), ("landslide", 0.01),
+                                       ("landslide_3d", 0.004)])
 def test_fedem_run_on_a_demo_scene(tmp_path, name, end):
-    """`fedem run` on the shipped scenes the other tests do not run whole (the falling
-    sphere's and the landslide's are tests/unit/test_simulation.py's): --end shortens
-    the run, which writes its series, fields and a checkpoint at that time."""
+    """`fedem run` on every shipped scene, as a user types it: --end shortens the run
+    (the 3-D landslide to its first step, ~30 s: the gmsh site, 196 clumps, the block
+    solver), which writes its series, fields and a checkpoint at that time. What the
+    scenes compute is tested elsewhere (test_simulation, the demos' benchmarks)."""
     from fedem.io import checkpoint, timeseries
 
     r = subprocess.run([sys.executable, "-m", "fedem.cli", "run", f"demos/scenes/{name}.toml",

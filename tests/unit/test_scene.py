@@ -240,6 +240,23 @@ def test_fedem_check_bad_scene_exit_2_one_line(tmp_path, case):
     assert len(lines) == 1 and f"{key}: " in lines[0] and words in lines[0], r.stderr
 
 
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # hidden outside pytest too
+def test_every_bad_scene_through_fedem_check_is_one_line_exit_2(tmp_path, capsys):
+    """The whole table through the command line's own entry (in this process, so
+    that 48 scenes cost one import): exit code 2, one line on stderr naming the key,
+    nothing on stdout; an exception escaping `fedem check` fails the test."""
+    from fedem import cli
+
+    for i, (case, data, key, words) in enumerate(BAD):
+        path = tmp_path / f"bad{i}.toml"
+        path.write_text(sc.dumps_toml(data))
+        code = cli.main(["check", str(path)])
+        out, err = capsys.readouterr()
+        lines = err.strip().splitlines()
+        assert code == 2 and not out, f"{case}: exit {code}, stdout {out!r}"
+        assert len(lines) == 1 and f"{key}: " in lines[0] and words in lines[0], (case, err)
+
+
 def test_fedem_check_bad_toml_exit_2(tmp_path):
     path = tmp_path / "broken.toml"
     path.write_text("[time]\nend = \n")

@@ -323,6 +323,34 @@ def test_blow_up_stops_with_one_line_and_keeps_the_checkpoint(tmp_path):
     assert ck.t == 0.0 and np.isfinite(ck.fields["fluid.u"]).all()
 
 
+def test_progress_bar_shows_time_dt_cfl_drift_body_speed_and_eta():
+    """The bar on a terminal: t/end, dt, CFL, dV/V, the fastest body, and an ETA
+    from the simulated time per wall second so far; in a log (no terminal) one plain
+    line per output time only."""
+    import io
+
+    from fedem.simulation import Progress
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty = Tty()
+    bar = Progress(end=2.0, t0=0.5, stream=tty)
+    bar.wall0 = time.perf_counter() - 30.0  # 0.5 s simulated in 30 s: 60 s to go for 1 s
+    bar.update(1.0, 2.5e-3, 0.83, -3.7e-15, 2.19, output=False)
+    shown = tty.getvalue()
+    assert shown.startswith("\r[" + "#" * 15 + "." * 15 + "] t 1/2 s  dt 0.0025 s  CFL 0.83"), shown
+    assert "dV/V -3.7e-15  v_body 2.19 m/s  ETA 00:01:0" in shown  # 60 s + the test's own
+    log = io.StringIO()  # not a terminal
+    bar = Progress(end=2.0, t0=0.0, stream=log)
+    bar.update(0.1, 1e-3, math.nan, math.nan, math.nan, output=False)  # NaN: not shown
+    assert log.getvalue() == ""
+    bar.update(0.2, 1e-3, math.nan, math.nan, math.nan, output=True)
+    line = log.getvalue()
+    assert line.startswith("t 0.2/2 s  dt 0.001 s  ETA ") and line.count("\n") == 1, line
+
+
 @pytest.mark.parametrize("base, edit, key", [
     (dry, lambda d: d["time"].update(end=-1.0), "time.end"),
     (dry, lambda d: d["output"].update(fields=["u"]), "output.fields[0]"),
