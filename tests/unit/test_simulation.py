@@ -309,18 +309,22 @@ def test_ctrl_c_writes_a_checkpoint_that_continues(tmp_path):
 
 
 def test_blow_up_stops_with_one_line_and_keeps_the_checkpoint(tmp_path):
-    # an inflow at 1 m/s with dt = 0.5 s on 2 cm cells: CFL ~ 25 > the abort limit 20
-    d = {"domain": {"builder": "tank", "mode": "planar", "params": {"size": [0.4, 0.1],
-                                                                     "h": 0.02}},
-         "boundary": {"left": {"kind": "velocity_inlet", "value": [1.0, 0.0]},
-                      "right": {"kind": "outlet"}},
-         "time": {"end": 5.0, "dt": 0.5}, "output": {"interval": 0.5, "fields": ["u", "p"]}}
+    """A dam break held to dt = 20 ms on 1 cm cells (CFL ~2 at first, ~7 at 0.08 s):
+    the explicit convection feeds the surge until the CFL passes the abort limit.
+    The run stops with one line, and its last output, series row and checkpoint
+    (from before the stop, not t = 0) stay readable."""
+    d = dam(2.0, h=0.01, dt=0.02)
+    del d["time"]["cfl"], d["time"]["dt_max"]
+    d["output"]["interval"] = 0.04
     with pytest.raises(RunStopped) as e:
         run(d, tmp_path)
     msg = str(e.value)
     assert len(msg.splitlines()) == 1 and "CFL" in msg and "last checkpoint in" in msg
-    ck = checkpoint.read(tmp_path / "checkpoint")  # the last good state: t = 0
-    assert ck.t == 0.0 and np.isfinite(ck.fields["fluid.u"]).all()
+    t_stop = float(msg.split(" t = ")[1].split(" s")[0])
+    ck = checkpoint.read(tmp_path / "checkpoint")
+    assert 0.0 < ck.t < t_stop and np.isfinite(ck.fields["fluid.u"]).all()
+    _, rows = timeseries.read(tmp_path / "series.csv")
+    assert rows[-1, 0] == ck.t and np.isfinite(rows).all()
 
 
 def test_progress_bar_shows_time_dt_cfl_drift_body_speed_and_eta():
