@@ -267,6 +267,7 @@ class Flow:
                 time_stepping=ts, petsc=n.petsc or None, degree=n.degree, penalty=penalty)
             self.vof = None
             self.fluid.hydrostatic_pressure()
+        self._kinetic = None  # the kinetic-energy form, built at its first use
 
     def next_dt(self) -> float:
         return self.solver.next_dt()
@@ -281,6 +282,21 @@ class Flow:
             return math.nan
         V = self.vof.volume()
         return (V - self.vof.volume0) / self.vof.volume0
+
+    def kinetic_energy(self) -> float:
+        """The fluid's kinetic energy 1/2 int rho |u|^2 (J; planar: per metre of depth;
+        axisymmetric: of the revolved domain), over all ranks (collective). Its form
+        is built at the first call, for the density the solver updates in place."""
+        import ufl
+        from dolfinx import fem
+
+        from . import _dolfinx
+
+        f = self.fluid
+        if self._kinetic is None:
+            w = 2.0 * math.pi * f.r if f.axisymmetric else 1.0
+            self._kinetic = _dolfinx.form(0.5 * f.rho * ufl.inner(f.u, f.u) * w * f.dx)
+        return f.u.function_space.mesh.comm.allreduce(fem.assemble_scalar(self._kinetic))
 
     def functions(self) -> dict:
         out = {"u": self.fluid.u, "p": self.fluid.p}
@@ -576,7 +592,7 @@ class Simulation:
             self.bodies = BodyWriter(self.out / "bodies", restart_time=restart_time,
                                      comm=self.comm)
         self.gauges = None
-        cols = ["dt", "cfl"]
+        cols = ["dt", "cfl"] + (["fluid_energy"] if self.flow is not None else [])
         if self.flow is not None and self.flow.vof is not None:
             cols += ["volume", "drift"]
             if o.gauges:
@@ -610,13 +626,16 @@ class Simulation:
         return cols
 
     def row(self) -> dict:
-        """The time-series values now (collective): dt (s), CFL, water volume (m^3,
-        m^2 in 2-D) and drift, gauge elevations (m), max body speed (m/s), DEM
-        energy (J), the DEM sub-steps of the last coupled step, tracked clumps'
-        centre (m), velocity (m/s), angular velocity (rad/s) and, in a fluid,
-        the hydrodynamic force (N; planar: per metre of depth) and torque (N m)
-        on them, all in the scene's frame."""
+        """The time-series values now (collective): dt (s), CFL, the fluid's kinetic
+        energy (J; planar: per metre), water volume (m^3, m^2 in 2-D) and drift,
+        gauge elevations (m), max body speed (m/s), DEM energy (J), the DEM
+        sub-steps of the last coupled step, tracked clumps' centre (m), velocity
+        (m/s), angular velocity (rad/s) and, in a fluid, the hydrodynamic force
+        (N; planar: per metre of depth) and torque (N m) on them, all in the
+        scene's frame."""
         r = {"dt": self.last_dt, "cfl": self.last_cfl}
+        if self.flow is not None:
+            r["fluid_energy"] = self.flow.kinetic_energy()
         if self.flow is not None and self.flow.vof is not None:
             v = self.flow.vof
             r["volume"] = v.volume()

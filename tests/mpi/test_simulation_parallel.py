@@ -53,6 +53,9 @@ def test_two_phase_two_ranks_match_serial_and_restart_continues(tmp_path):
     vol = c1.index("volume")
     np.testing.assert_allclose(s2[:, vol], s1[:, vol], rtol=1e-13)
     assert np.abs(s2[:, c2.index("drift")]).max() < 1e-12
+    energy = c1.index("fluid_energy")  # summed over the ranks' cells
+    assert s1[-1, energy] > 1e-4  # J/m: the column has started to fall
+    np.testing.assert_allclose(s2[:, energy], s1[:, energy], rtol=1e-8)
     gauges = [i for i, c in enumerate(c1) if c.startswith("eta_")]
     assert s1[0, gauges[0]] == pytest.approx(0.1, abs=0.005)  # the column, 10 cm
     np.testing.assert_allclose(s2[:, gauges], s1[:, gauges], rtol=0, atol=1e-12)  # 7e-16

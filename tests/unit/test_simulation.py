@@ -253,6 +253,37 @@ def test_one_phase_restart_is_bit_for_bit(tmp_path):
     assert ck.step == 12 and "vof.alpha" not in ck.fields  # IPCS alone, no VOF
 
 
+@pytest.mark.parametrize("mode", ["planar", "axisymmetric"])
+def test_series_fluid_energy_is_that_of_poiseuille_flow(tmp_path, mode):
+    """The series' fluid_energy, 1/2 int rho |u|^2: for plane Poiseuille flow
+    (J per metre of depth) and Hagen-Poiseuille flow in a pipe (axisymmetric, the
+    revolved pipe), fed their own profile at the inlet; viscous (nu = 0.01 m^2/s,
+    Re ~ 1), so steady after ~0.2 s. P2 holds the parabola exactly: what remains
+    is the do-nothing outlet's disturbance (~1e-5) and the solver tolerances."""
+    rho, L = 1000.0, 0.1
+    if mode == "planar":  # channel 4L x L, u = 40 y (L - y), 0.1 m/s on the centre line
+        size, tags = [4 * L, L], {"left": {"kind": "velocity_inlet",
+                                           "value": ["40 * y * (0.1 - y)", 0.0]},
+                                  "right": {"kind": "outlet"}}
+        exact = 0.5 * rho * 4 * L * 1600 * L**5 / 30
+    else:  # pipe R = 0.02 m, length L, u_z = 0.2 (1 - r^2/R^2)
+        R = 0.02
+        size, tags = [R, L], {"bottom": {"kind": "velocity_inlet",
+                                         "value": [0.0, f"0.2 * (1 - (x / {R})**2)"]},
+                              "top": {"kind": "outlet"}, "left": {"kind": "free_slip"}}
+        exact = 0.5 * rho * L * 2 * math.pi * 0.2**2 * R**2 / 6
+    d = {"gravity": [0.0, 0.0], "time": {"end": 1.0, "cfl": 0.5, "dt_max": 0.02},
+         "phases": {"water": {"rho": rho, "mu": 10.0}},
+         "domain": {"builder": "tank", "mode": mode, "params": {"size": size,
+                                                                "h": min(size) / 5}},
+         "boundary": tags, "output": {"interval": 0.1, "fields": []}}
+    run(d, tmp_path)
+    cols, rows = timeseries.read(tmp_path / "series.csv")
+    energy = rows[:, cols.index("fluid_energy")]
+    assert energy[0] == 0.0  # the fluid starts at rest
+    np.testing.assert_allclose(energy[rows[:, 0] >= 0.5], exact, rtol=1e-4)
+
+
 @pytest.mark.parametrize("meshed", [True, False])
 def test_still_water_gauge_reads_the_level(tmp_path, meshed):
     level, h = 0.063, 0.01
