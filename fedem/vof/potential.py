@@ -120,8 +120,12 @@ def fraction_below(s: np.ndarray, level) -> np.ndarray:
         out = np.where(lv <= s1, low, high)
         return np.where(lv <= s0, 0.0, np.where(lv >= s2, 1.0, out))
     span = np.maximum(s[:, 3] - s[:, 0], 1e-300)
-    s = s + 1e-7 * span[:, None] * np.arange(4.0)[None, :]
-    return _tet_fraction(s, np.clip(lv, s[:, 0], s[:, 3]))
+    st = s + 1e-7 * span[:, None] * np.arange(4.0)[None, :]
+    # flat cells (all four heights equal: phi = g.x where no cell holds interface
+    # data) divide 0 by 0 there; they are masked below, as for triangles
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = _tet_fraction(st, np.clip(lv, st[:, 0], st[:, 3]))
+    return np.where(lv <= s[:, 0], 0.0, np.where(lv >= s[:, 3], 1.0, out))
 
 
 def revolved_fraction_below(v: np.ndarray, s: np.ndarray, level) -> np.ndarray:

@@ -2,6 +2,7 @@
 of a level surface (constant: the still-water balance rests on it)."""
 
 import numpy as np
+import pytest
 
 from fedem import mesh
 from fedem.vof import faces as facesmod
@@ -24,6 +25,15 @@ def test_tetrahedron_fraction_analytic():
     s = np.array([[0.0, 0.0, 0.0, 1.0]] * 4)
     lv = np.array([0.1, 0.3, 0.6, 0.95])
     np.testing.assert_allclose(fraction_below(s, lv), 1 - (1 - lv) ** 3, atol=1e-6)
+
+
+
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # no 0/0 on the way
+@pytest.mark.parametrize("d", [3, 4])
+def test_flat_cell_is_dry_at_and_above_its_height_wet_below(d):
+    # all vertices at one height (phi = g.x where no cell holds interface data)
+    s = np.zeros((3, d))
+    np.testing.assert_array_equal(fraction_below(s, np.array([-0.1, 0.0, 0.1])), [0, 0, 1])
 
 
 def test_level_inverts_fraction():
