@@ -74,6 +74,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import math
 import time
 from pathlib import Path
@@ -82,6 +83,7 @@ import numpy as np
 from mpi4py import MPI
 from scipy.spatial import ConvexHull
 
+from fedem.io.atomic import write_bytes
 from fedem.scene import Scene
 from fedem.simulation import RunStopped, Simulation
 
@@ -150,7 +152,9 @@ class Landslide(Simulation):
         if self.snap is None and before >= level > xc[d - 1]:
             self.snap = (self.t, c.sphere_positions()[:, :d].copy(), vc.copy())
             if self.comm.rank == 0:  # the DEM state is the same on every rank
-                np.savez(self.snap_file, t=self.t, pts=self.snap[1], vc=vc)
+                buf = io.BytesIO()
+                np.savez(buf, t=self.t, pts=self.snap[1], vc=vc)
+                write_bytes(self.snap_file, buf.getvalue())  # never a torn file
         while self.frames and self.t >= self.frames[0]:
             self.frames.pop(0)
             self.frame()
