@@ -559,12 +559,20 @@ class Simulation:
         ck = checkpoint.read(root, self.comm)
         old = Scene.from_toml(ck.scene).to_dict()
         new = self.scene.to_dict()
-        old.get("time", {}).pop("end", None)
-        new.get("time", {}).pop("end", None)
+        changed = []
+        for dotted in RESTART_MAY_CHANGE:
+            part, name = dotted.split(".")
+            a, b = old.get(part, {}).pop(name, None), new.get(part, {}).pop(name, None)
+            if a != b and dotted != "time.end":
+                changed.append(f"{dotted} {a} -> {b}")
         key = _first_difference(old, new, "")
         if key is not None:
             raise SceneError(key or "scene", f"differs from the scene of checkpoint {ck.path}; "
-                             "a restart continues the same scene (only time.end may change)")
+                             "a restart continues the same scene (it may change only "
+                             f"{', '.join(RESTART_MAY_CHANGE)})")
+        if changed and self.comm.rank == 0:
+            print(f"restart with {', '.join(changed)}: the run goes on from the checkpoint, "
+                  "no longer bit for bit with one that never stopped", flush=True)
         return ck
 
     # ------------------------------------------------------------------ outputs
@@ -844,6 +852,13 @@ def _is_solver_failure(e: Exception) -> bool:
 
     return isinstance(e, SolverDivergedError) or (
         isinstance(e, RuntimeError) and "solve failed" in str(e))
+
+
+#: what a restart may change: when the run ends, and the step controls that a stopped
+#: run's message names (a shorter dt, more virtual mass), so that its advice can be
+#: followed from the last checkpoint; the state the checkpoint holds stays the same
+RESTART_MAY_CHANGE = ("time.end", "time.cfl", "time.air_cfl", "time.dt_max", "time.dt_min",
+                      "numerics.virtual_mass")
 
 
 def _first_difference(a, b, key: str):

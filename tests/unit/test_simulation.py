@@ -414,6 +414,20 @@ def test_restart_refuses_another_scene(tmp_path):
         run(other, tmp_path, restart=tmp_path)
 
 
+def test_restart_may_shorten_the_step_as_a_stop_message_advises(tmp_path, capsys):
+    """A stopped run's message says "shorten dt" or "raise virtual_mass": a restart
+    may change those step controls (and the end), says so, and then steps with them."""
+    run(dam(0.02), tmp_path)
+    cols0, before = timeseries.read(tmp_path / "series.csv")
+    assert before[1:, cols0.index("dt")].max() > 1.5e-3  # under the scene's dt_max, 2 ms
+    capsys.readouterr()
+    run(dam(0.04, dt_max=1e-3), tmp_path, restart=tmp_path)
+    assert "restart with time.dt_max 0.002 -> 0.001" in capsys.readouterr().out
+    cols, rows = timeseries.read(tmp_path / "series.csv")
+    after = rows[rows[:, 0] > 0.02 + 1e-12]
+    assert len(after) >= 2 and after[:, cols.index("dt")].max() <= 1e-3 + 1e-15
+
+
 def test_grains_demo_scene_only_loses_energy(tmp_path):
     """demos/scenes/grains.toml (0.4 s of it): gravity does the only work, contacts
     dissipate (e = 0.3, friction), so the total energy never exceeds its start."""
