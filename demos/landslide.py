@@ -124,7 +124,10 @@ class Landslide(Simulation):
         if problem and self.comm.rank == 0:
             print(f"landslide: no PNG sequence: {problem}", flush=True)
         self.frames = [] if problem else sorted(f for f in frames if f > self.t)
-        self.pngs = []
+        # a restarted run's montage also shows the frames drawn before its checkpoint
+        earlier = (self.out / "frames").glob("t*.png") if kw.get("restart") else ()
+        self.pngs = sorted((p for p in earlier if float(p.stem[1:]) <= self.t),
+                           key=lambda p: float(p.stem[1:]))
 
     def frame(self) -> None:
         """The water fraction (the alpha = 0.5 line, or surface in 3-D) and the grains
