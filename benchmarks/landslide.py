@@ -13,7 +13,10 @@ grains of both variants are sub-cell (see the demo). The 2-D relation is for a
 slide as wide as its channel; the 3-D variant's slide (b ~ 0.8 m) enters a
 reservoir 3 m wide, and the wave it makes spreads sideways, so there a_M,sim
 falls below the 2-D a_M: the same target is a looser check. The full level
-has not yet run to its end (266 619 unknowns, ~10-35 s a step on 2 ranks).
+runs to its end (266 619 unknowns, 451 steps, ~110 min on 2 ranks; the recorded
+run restarted once, README), but its near field shows no wave above the still
+water's noise yet (error 100 %): its slide is a thin loose sheet (P 0.16) and its
+wave lives in one layer of 6 cm cells.
 
 ``python -m benchmarks.landslide [--level quick|full] [--np N]`` appends to
 benchmarks/results/landslide.csv and draws benchmarks/results/landslide[_3d]_gauges.png.

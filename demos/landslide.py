@@ -351,7 +351,7 @@ def main(argv=None) -> dict:
         per = "/m" if scene.gdim == 2 else ""
         print(f"bank: h {h:.3f} m, alpha {alpha:.1f} deg, shoreline x {x_shore:.3f} m")
         print(f"slide at impact (t = {slide['t_impact']:.3f} s): V_s {slide['V_s']:.2f} m/s, "
-              f"s {slide['s'] * 100:.1f} cm, bulk {slide['bulk']:.4f} m^{4 - scene.gdim}{per}, "
+              f"s {slide['s'] * 100:.1f} cm, bulk {slide['bulk']:.4f} m^{scene.gdim}{per}, "
               + (f"width {slide['width']:.2f} m, " if scene.gdim == 3 else "")
               + f"{slide['mass']:.1f} kg{per}, rho_bulk {slide['rho_bulk']:.0f} kg/m^3")
         print("Heller & Hager: " + ", ".join(f"{k} {v:.3g}" for k, v in hh.items()))
