@@ -304,7 +304,10 @@ def main(argv=None) -> dict:
     # CPU seconds of the busiest rank: what the wall time is on an idle machine with a
     # core per rank (our runs often shared the cores)
     cpu = MPI.COMM_WORLD.allreduce(time.process_time() - cpu0, op=MPI.MAX)
-    slide = slide_at_impact(sim, bank)
+    try:
+        slide = slide_at_impact(sim, bank)
+    except RuntimeError as e:  # a run too short for the slide to reach the water
+        raise SystemExit(f"landslide: {e}") from None
     hh = impulse_product(slide, h, alpha)
     if scene.gdim == 3:
         hh["B"] = slide["width"] / h
