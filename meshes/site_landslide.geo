@@ -7,4 +7,8 @@
 // not exist yet).
 Z_top = 1.8;
 water_level = 0.7;
+// the level on cell facets: on cells it cuts, still water is not at rest (a still
+// 0.2 s run of this site without bodies blew up at t = 0.09 s; on facets it stays
+// at rest, kinetic energy 6e-7 J)
+level_facets = 1;
 Include "site_reservoir.geo";

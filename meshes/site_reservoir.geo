@@ -37,7 +37,8 @@ DefineConstant[
   bank_angle  = {32.0, Name "Site reservoir/bank_angle: mean bank slope (degrees)"},
   h           = {0.15, Name "Site reservoir/h: background element size (m)"},
   h_surface   = {0.06, Name "Site reservoir/h_surface: element size at the water level (m)"},
-  band        = {0.03, Name "Site reservoir/band: half-width of the refined band (m)"}
+  band        = {0.03, Name "Site reservoir/band: half-width of the refined band (m)"},
+  level_facets = {0,   Name "Site reservoir/level_facets: 1 = the still-water level on cell facets"}
 ];
 
 n_sec = 4;   // cross-sections at y = 0, W/3, 2W/3, W
@@ -92,20 +93,46 @@ EndFor
 fluid = newv;
 ThruSections(fluid) = { wires() };
 
-// --- named tags ----------------------------------------------------------------
 eps = 1e-4;
 big = 1e3;
+vols() = {fluid};
+If (level_facets)
+  // split the solid by the plane z = water_level, so that the level lies on cell
+  // facets (still water then stays at rest: fedem.vof.two_phase); the part of the
+  // plane outside the solid is dropped
+  plane = news;
+  Rectangle(plane) = {-1, -1, water_level, L + 2, W + 2};
+  BooleanFragments{ Volume{fluid}; Delete; }{ Surface{plane}; Delete; }
+  vols() = Volume In BoundingBox{-big, -big, -big, big, big, big};
+  keep() = Abs(Boundary{ Volume{vols()}; });
+  all_s() = Surface In BoundingBox{-big, -big, -big, big, big, big};
+  For k In {0 : #all_s() - 1}
+    inside = 0;
+    For j In {0 : #keep() - 1}
+      If (all_s(k) == keep(j))
+        inside = 1;
+      EndIf
+    EndFor
+    If (inside == 0)
+      Recursive Delete{ Surface{all_s(k)}; }
+    EndIf
+  EndFor
+EndIf
+
+// --- named tags ----------------------------------------------------------------
 s_top()   = Surface In BoundingBox{-eps, -eps, Z_top - eps, L + eps, W + eps, Z_top + eps};
 s_front() = Surface In BoundingBox{-eps, -eps, -big, L + eps, eps, big};
 s_back()  = Surface In BoundingBox{-eps, W - eps, -big, L + eps, W + eps, big};
 s_end()   = Surface In BoundingBox{L - eps, -eps, -big, L + eps, W + eps, big};
 // the bank lies in x < L/2; every other surface reaches x = L
 s_bank()  = Surface In BoundingBox{-eps, -eps, -big, L / 2, W + eps, big};
-s_bed()   = Abs(Boundary{ Volume{fluid}; });
+s_bed()   = Abs(CombinedBoundary{ Volume{vols()}; });
 s_bed()  -= {s_top(), s_front(), s_back(), s_end(), s_bank()};
 
-If (#s_top() != 1 || #s_front() != 1 || #s_back() != 1 || #s_end() != 1 ||
-    #s_bank() != 1 || #s_bed() != 1)
+// one surface each (two each for the sides, end and bank with the level on facets)
+n = 1 + (level_facets != 0);
+If (#s_top() != 1 || #s_front() != n || #s_back() != n || #s_end() != n ||
+    #s_bank() != n || #s_bed() != 1)
   Error("site_reservoir.geo: unexpected loft surfaces (top %g front %g back %g end %g bank %g bed %g)",
         #s_top(), #s_front(), #s_back(), #s_end(), #s_bank(), #s_bed());
 EndIf
@@ -116,7 +143,7 @@ Physical Surface("bed", 3)        = {s_bed()};
 Physical Surface("side_front", 4) = {s_front()};
 Physical Surface("side_back", 5)  = {s_back()};
 Physical Surface("far_end", 6)    = {s_end()};
-Physical Volume("fluid", 1)       = {fluid};
+Physical Volume("fluid", 1)       = {vols()};
 
 // --- element sizes -----------------------------------------------------------
 // h_surface within `band` of the still-water level, growing to h over a
