@@ -234,7 +234,9 @@ class Flow:
     penalty: the fedem.coupling.Penalty of bodies in the fluid, or None."""
 
     def __init__(self, scene: Scene, domain, penalty=None):
-        from . import fluid
+        import ufl
+
+        from . import _dolfinx, fluid
 
         t, n = scene.time, scene.numerics
         ts = fluid.TimeStepping(dt=t.dt, cfl=t.cfl, dt_min=t.dt_min, dt_max=t.dt_max)
@@ -267,7 +269,9 @@ class Flow:
                 time_stepping=ts, petsc=n.petsc or None, degree=n.degree, penalty=penalty)
             self.vof = None
             self.fluid.hydrostatic_pressure()
-        self._kinetic = None  # the kinetic-energy form, built at its first use
+        f = self.fluid  # the kinetic energy, for the density the solver updates in place
+        w = 2.0 * math.pi * f.r if f.axisymmetric else 1.0  # revolved, as the volume
+        self._kinetic = _dolfinx.form(0.5 * f.rho * ufl.inner(f.u, f.u) * w * f.dx)
 
     def next_dt(self) -> float:
         return self.solver.next_dt()
@@ -285,18 +289,10 @@ class Flow:
 
     def kinetic_energy(self) -> float:
         """The fluid's kinetic energy 1/2 int rho |u|^2 (J; planar: per metre of depth;
-        axisymmetric: of the revolved domain), over all ranks (collective). Its form
-        is built at the first call, for the density the solver updates in place."""
-        import ufl
+        axisymmetric: of the revolved domain), over all ranks (collective)."""
         from dolfinx import fem
 
-        from . import _dolfinx
-
-        f = self.fluid
-        if self._kinetic is None:
-            w = 2.0 * math.pi * f.r if f.axisymmetric else 1.0
-            self._kinetic = _dolfinx.form(0.5 * f.rho * ufl.inner(f.u, f.u) * w * f.dx)
-        return f.u.function_space.mesh.comm.allreduce(fem.assemble_scalar(self._kinetic))
+        return self.fluid.comm.allreduce(fem.assemble_scalar(self._kinetic))
 
     def functions(self) -> dict:
         out = {"u": self.fluid.u, "p": self.fluid.p}
