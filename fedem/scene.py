@@ -38,7 +38,8 @@ TOML layout (every key optional unless marked; kinds are tagged by ``kind``)::
     [time]                        # end (required), cfl, dt_min, dt_max, dt (fixed), air_cfl
     [numerics]                    # degree, vof_sharpening, vof_cfl, kappa, virtual_mass,
                                   # dem_substeps, dem_dt_safety, min_cells_per_diameter, petsc,
-                                  # reuse_lu, linear_solver (auto | lu | block)
+                                  # reuse_lu, linear_solver (auto | lu | block),
+                                  # convection (auto | skew | advective)
     [output]                      # interval, fields, bodies, tracks,
                                   # [[output.gauges]] (name, points | start, end, n)
 
@@ -77,6 +78,7 @@ class SceneError(ValueError):
 
 MODES = ("3d", "planar", "axisymmetric")
 LINEAR_SOLVERS = ("auto", "lu", "block")  # numerics.linear_solver
+CONVECTIONS = ("auto", "skew", "advective")  # numerics.convection
 FIELDS = ("u", "p", "alpha", "beta")
 PETSC_GROUPS = ("momentum", "pressure", "correction")
 MIN_CELLS_PER_DIAMETER = 4.0
@@ -252,7 +254,10 @@ class Numerics:
     stays the preconditioner of the monolithic solve (0: a new LU every step;
     fedem.fluid.coupled); linear_solver: water/air scenes: the monolithic solve,
     "lu" (MUMPS), "block" (FGMRES on a Schur block preconditioner) or "auto"
-    (block in 3-D, where an LU grows too costly, unless reuse_lu keeps one; LU in 2-D)."""
+    (block in 3-D, where an LU grows too costly, unless reuse_lu keeps one; LU in 2-D);
+    convection: one-phase scenes: the IPCS predictor's convection, "skew" (with the
+    Temam term, energy-neutral), "advective" or "auto" (advective with a velocity
+    inlet, skew otherwise; fedem.fluid.ipcs)."""
 
     degree: int = 2
     vof_sharpening: float = 2.5
@@ -265,6 +270,7 @@ class Numerics:
     petsc: dict = field(default_factory=dict)
     reuse_lu: int = 0
     linear_solver: str = "auto"
+    convection: str = "auto"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -452,6 +458,19 @@ class Scene:
             return n.linear_solver
         return "block" if self.gdim == 3 and not n.reuse_lu else "lu"
 
+    def convection(self) -> str:
+        """The IPCS convection form of a one-phase run: numerics.convection, "auto"
+        resolved: "advective" when a boundary is a velocity inlet (in a through-flow
+        the Temam term turns IPCS's divergence error into a forcing of the mean flow,
+        and a plug inflow at a cell Reynolds number of 1e3 or more blows up:
+        fedem.fluid.ipcs), "skew" otherwise (energy-neutral, and more accurate where
+        both are stable: the DFG lift)."""
+        c = self.numerics.convection
+        if c != "auto":
+            return c
+        inlet = any(b.kind == "velocity_inlet" for b in self.boundary.values())
+        return "advective" if inlet else "skew"
+
     def model(self) -> str:
         """One line: what a run of this scene builds (dimension, phases, DEM,
         discretisation), plus a hint when it could run cheaper."""
@@ -487,7 +506,7 @@ class Scene:
                          else "a new LU each step")}[self.linear_solver()]
             line += f" | monolithic Taylor-Hood P2/P1 ({inertia}, grad-div, {lu})"
         elif self.phases.fluid:
-            line += f" | IPCS P{n.degree}/P{n.degree - 1}"
+            line += f" | IPCS P{n.degree}/P{n.degree - 1} ({self.convection()} convection)"
         hint = self.hint()
         return line + (f" | hint: {hint}" if hint else "")
 
@@ -1152,6 +1171,12 @@ def _check_settings(scene: Scene, geo: Geometry) -> None:
     if n.linear_solver != "auto" and not scene.two_phase:
         raise SceneError("numerics.linear_solver", "applies to water/air scenes only (the "
                          "monolithic solver); set numerics.petsc for one phase")
+    if n.convection not in CONVECTIONS:
+        raise SceneError("numerics.convection", f"must be one of {CONVECTIONS}, got "
+                         f"{n.convection!r}")
+    if n.convection != "auto" and scene.two_phase:
+        raise SceneError("numerics.convection", "applies to one-phase scenes only (IPCS); "
+                         "water/air runs on the monolithic solver's own skew form")
     if n.linear_solver == "block" and n.reuse_lu:
         raise SceneError("numerics.linear_solver", "'block' keeps no LU: set "
                          "numerics.reuse_lu = 0 or linear_solver = 'lu'")

@@ -266,7 +266,8 @@ class Flow:
         else:
             self.solver = self.fluid = fluid.IPCS(
                 domain, conds, rho=water.rho, mu=water.mu, gravity=scene.g,
-                time_stepping=ts, petsc=n.petsc or None, degree=n.degree, penalty=penalty)
+                time_stepping=ts, petsc=n.petsc or None, degree=n.degree, penalty=penalty,
+                convection=scene.convection())
             self.vof = None
             self.fluid.hydrostatic_pressure()
         f = self.fluid  # the kinetic energy, for the density the solver updates in place

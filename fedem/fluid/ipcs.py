@@ -24,9 +24,18 @@ flow with a density jump of 10 or more both blow up (the dam break of
 benchmarks/vof_stability.py): water/air runs on the monolithic solver of
 fedem.fluid.coupled. The mass matrix is assembled once (for constant
 density); the momentum matrix each step because the convecting velocity
-changes. The Temam term (rho/2) div(u_e)
-keeps the discrete convection energy-neutral while u_e is only weakly
-divergence-free.
+changes.
+
+Convection (``convection=``): "skew" (the default) adds the Temam term
+(rho/2) div(u_e) u*, which keeps the discrete convection energy-neutral while
+u_e is only weakly divergence-free; "advective" leaves it out. The Temam term
+is not Galilean invariant: in a through-flow of mean velocity U it forces the
+momentum with (rho/2) div(u_e) U, and IPCS's divergence error then grows. A
+plug inflow of 1 m/s through a 0.4 x 0.1 m channel (h = 2 cm, water) blows up
+by t = 0.5 s with it and decays to the exact plug without it (cell Reynolds
+number 2e4; tests/unit/test_ipcs_exact.py); at a cell Reynolds number of 20
+both are exact. Where both are stable the skew form is the more accurate (DFG
+quick: c_L,max 1.5 % against 3.9 % off the reference).
 
 Axisymmetric mode (domain.axisymmetric, x[0] = r, x[1] = z, no swirl): the
 measures are weighted by r, div u = du_r/dr + u_r/r + du_z/dz, and the hoop
@@ -99,6 +108,11 @@ def _merged(options: dict | None) -> dict:
     return out
 
 
+# the convection term of the predictor: "skew" adds the Temam term (rho/2) div(u_e) u*
+# to the advective rho (u_e . grad) u*
+CONVECTION = {"skew", "advective"}
+
+
 class IPCS:
     """Incompressible (variable-density ready) Navier-Stokes solver.
 
@@ -111,14 +125,18 @@ class IPCS:
     petsc: {"momentum"|"pressure"|"correction": {option: value}} overrides;
     penalty: an object whose ``term(u, v, rho, dt, mu)`` is an implicit forcing
     integrand (fedem.coupling.forcing.Penalty), added to the predictor; the
-    velocity it acted on is ``u_penalised`` (u*).
+    velocity it acted on is ``u_penalised`` (u*); convection: "skew" (with the
+    Temam term) or "advective" (module docstring).
     """
 
     _prefix_count = 0
 
     def __init__(self, domain, conditions, *, rho=1.0, mu=1e-3, rho_min=None,
                  gravity=None, body_force=None, time_stepping=TimeStepping(dt=1e-3),
-                 petsc=None, degree=2, pressure=None, penalty=None):
+                 petsc=None, degree=2, pressure=None, penalty=None, convection="skew"):
+        if convection not in CONVECTION:
+            raise ValueError(f"convection must be one of {sorted(CONVECTION)}, got {convection!r}")
+        self.convection = convection
         msh = domain.mesh
         self.penalty = penalty
         self.domain, self.msh, self.comm = domain, msh, msh.comm
@@ -203,9 +221,11 @@ class IPCS:
         u_e = (1 + w) * self.u_n - w * self.u_nm1
         f = rho * self.g if body_force is None else rho * self.g + body_force
 
+        conv = rho * ufl.dot(ufl.grad(u) * u_e, v)
+        if self.convection == "skew":
+            conv += 0.5 * rho * self.div(u_e) * ufl.dot(u, v)
         F = (rho / dt * ufl.dot(a0 * u + a1 * self.u_n + a2 * self.u_nm1, v)
-             + rho * ufl.dot(ufl.grad(u) * u_e, v)
-             + 0.5 * rho * self.div(u_e) * ufl.dot(u, v)
+             + conv
              + mu * self.strain_inner(u, v)
              - self.p_n * self.div(v)
              - ufl.dot(f, v)) * wr * dx

@@ -135,3 +135,38 @@ def test_two_layer_hydrostatic_with_density_field(pressure):
     assert max_error(s.Q, p_exact, s.p) < 1e-9 * 1000 * g * 0.5
     with pytest.raises(ValueError, match="rho_min"):
         fluid.IPCS(dom, conds, rho=rho, mu=mu, pressure="constant")
+
+
+def plug_flow(convection, steps, comm=MPI.COMM_WORLD):
+    """Water (rho 1000, mu 1e-3) let in at 1 m/s through a 0.4 x 0.1 m channel with
+    free-slip walls and a do-nothing outlet, h = 2 cm (cell Reynolds number 2e4), from
+    rest, dt 5 ms; the plug u = (1, 0) lies in P2. Returns the max deviation from it
+    (m/s) every 10 steps, or stops at the flow's CFL watch."""
+    dom = mesh.tank((0.4, 0.1), 0.02, comm=comm)
+    conds = [fluid.VelocityInlet(tag="left", value=(1.0, 0.0)), fluid.Outlet(tag="right"),
+             fluid.FreeSlip(tag="bottom"), fluid.FreeSlip(tag="top")]
+    s = fluid.IPCS(dom, conds, rho=1000.0, mu=1e-3, convection=convection, petsc=TIGHT,
+                   time_stepping=fluid.TimeStepping(dt=5e-3))
+    dev = []
+    for k in range(steps):
+        s.step()
+        if k % 10 == 9:
+            loc = np.abs(s.u.x.array.reshape(-1, 2) - [1.0, 0.0]).max(initial=0.0)
+            dev.append(comm.allreduce(loc, op=MPI.MAX))
+    return np.array(dev)
+
+
+def test_plug_inflow_at_high_cell_reynolds_number_needs_the_advective_form():
+    """The skew form's Temam term (rho/2) div(u_e) U forces the mean flow with IPCS's
+    divergence error: the deviation grows to metres per second and the CFL watch
+    stops the run before t = 0.75 s. Without it the start-up transient (0.2 m/s)
+    decays towards the exact plug (measured 0.098 at 0.25 s, 0.022 at 0.75 s)."""
+    dev = plug_flow("advective", 150)
+    assert dev[4] < 0.15 and dev[-1] < 0.05 and dev[-1] < 0.4 * dev[4]
+    with pytest.raises(fluid.SolverDivergedError, match="flow unstable"):
+        plug_flow("skew", 150)
+
+
+def test_unknown_convection_form_is_refused():
+    with pytest.raises(ValueError, match="convection must be one of"):
+        plug_flow("upwind", 1)

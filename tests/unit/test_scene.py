@@ -203,6 +203,10 @@ BAD = [
     ("a block solver with a kept LU",
      edit(edit(dam_break(), "numerics.reuse_lu", 10), "numerics.linear_solver", "block"),
      "numerics.linear_solver", "keeps no LU"),
+    ("an unknown convection form", edit(falling_sphere_3d(), "numerics.convection", "upwind"),
+     "numerics.convection", "must be one of"),
+    ("a convection form for water/air", edit(dam_break(), "numerics.convection", "advective"),
+     "numerics.convection", "one-phase scenes only"),
 ]
 
 
@@ -322,6 +326,20 @@ def test_good_scenes_validate_and_say_what_they_build():
     assert "one phase (water), no VOF" in m and "DEM 1 clump (1 sphere," in m
     assert "hint: every body and the flow lie on the vertical axis" in m
     assert "axisymmetric" in m and len(m.splitlines()) == 1
+
+
+def test_convection_auto_is_advective_with_a_velocity_inlet_only():
+    """fedem.fluid.ipcs: the Temam term destabilises a through-flow, so "auto" drops it
+    when a boundary lets fluid in; a closed tank keeps the energy-neutral skew form."""
+    tank = Scene.from_dict(falling_sphere_3d()).validate()
+    assert tank.convection() == "skew" and "IPCS P2/P1 (skew convection)" in tank.model()
+    inlet = edit(falling_sphere_3d(), "boundary.bottom",
+                 {"kind": "velocity_inlet", "value": [0.0, 0.0, 0.01]})
+    inlet = edit(inlet, "boundary.top", {"kind": "outlet"})
+    s = Scene.from_dict(inlet).validate()
+    assert s.convection() == "advective" and "(advective convection)" in s.model()
+    forced = Scene.from_dict(edit(inlet, "numerics.convection", "skew")).validate()
+    assert forced.convection() == "skew"
 
 
 def test_cheaper_hints_only_when_they_apply():
