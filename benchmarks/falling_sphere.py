@@ -9,7 +9,9 @@ against wall time. ``--case stokes`` runs the Re ~ 0.5 check instead;
 ``--dim 3`` the 3-D quarter cylinder (mirror symmetry) instead of r-z.
 
 ``python -m benchmarks.falling_sphere [--level L] [--case seed|stokes] [--dim 2|3] [--np N]``
-appends to benchmarks/results/falling_sphere.csv and draws the track's PNG.
+appends to benchmarks/results/falling_sphere.csv and draws the track's PNG. A run longer
+than a session: ``--checkpoint DIR --max-wall S`` stops it after S seconds with a
+checkpoint, and the same command continues it (bit for bit; wall_s sums the segments).
 """
 
 from __future__ import annotations
@@ -32,14 +34,29 @@ def parse(argv=None):
         ap.add_argument("--case", choices=list(case.CASES), default="seed")
         ap.add_argument("--dim", type=int, choices=(2, 3), default=2,
                         help="2: axisymmetric; 3: the quarter cylinder")
+        ap.add_argument("--checkpoint", default=None, metavar="DIR",
+                        help="checkpoint the run there and continue the one it holds")
+        ap.add_argument("--max-wall", type=float, default=None, metavar="S",
+                        help="stop after S wall seconds with a checkpoint (needs "
+                             "--checkpoint); the same command continues")
 
-    return _parse("falling_sphere", LEVELS, argv, options=options)
+    def check(ap, a):
+        if a.max_wall is not None and a.checkpoint is None:
+            ap.error("--max-wall stops the run with a checkpoint: give --checkpoint DIR")
+
+    return _parse("falling_sphere", LEVELS, argv, options=options, check=check)
 
 
 def main(argv=None) -> dict:
     a = parse(argv)
     lv = LEVELS[a.level]
-    r = case.run(a.case, lv["cells"], log_every=0, dim=a.dim)
+    r = case.run(a.case, lv["cells"], log_every=0, dim=a.dim, checkpoint_dir=a.checkpoint,
+                 max_wall=a.max_wall)
+    if not r["complete"]:  # one segment of a run spread over several sessions
+        if case.MPI.COMM_WORLD.rank == 0:
+            print(f"falling_sphere: stopped at t = {r['t']:.4f} s (step {r['steps']}) with a "
+                  f"checkpoint in {a.checkpoint}; the same command continues", flush=True)
+        return r
     name = "falling_sphere" if a.case == "seed" else f"falling_sphere_{a.case}"
     d3 = "_3d" if a.dim == 3 else ""
     if case.MPI.COMM_WORLD.rank == 0:

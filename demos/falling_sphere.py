@@ -31,6 +31,9 @@ images; fine cells only within 0.65 d of the axis. Measured at 8 cells per d
 (axisymmetric at 8: -4.3 %).
 Run: python demos/falling_sphere.py --level quick|full [--case seed|stokes] [--cells N]
 [--dim 2|3]; it draws v(t) and z(t) to benchmarks/results/falling_sphere_CASE[_3d]_N.png.
+A 3-D run longer than a session: python -m benchmarks.falling_sphere --dim 3 --level c12
+--checkpoint DIR --max-wall S stops after S s with a checkpoint (run(checkpoint_dir=));
+the same command continues it bit for bit.
 """
 
 from __future__ import annotations
@@ -47,6 +50,8 @@ from scipy.optimize import brentq
 from fedem import dem, fluid, mesh
 from fedem.coupling import Penalty, Projection, ResolvedCoupling
 from fedem.fluid.ipcs import IPCS, TimeStepping
+from fedem.io import checkpoint
+from fedem.simulation import dem_state, fluid_state, set_dem_state, set_fluid_state
 
 G = 9.81
 D = 1.67e-3  # m
@@ -141,24 +146,76 @@ def build(case: str, cells: float, comm=MPI.COMM_WORLD, kappa: float = KAPPA,
                                     virtual_mass=virtual_mass, rho_fluid=c["rho_f"])
 
 
+def save(root, cp, track, wall_s: float, run_id: dict) -> None:
+    """Checkpoint a run (fedem.io.checkpoint, atomic; collective): the fluid, the DEM,
+    the coupling, the track so far and the wall time (s) spent on it."""
+    fields = fluid_state({"fluid": cp.fluid}, cp.fluid)
+    state = dem_state(cp.dem) | {f"coupling.{k}": v for k, v in cp.state().items()}
+    state["track"] = np.array(track)
+    checkpoint.write(root, t=cp.t, step=cp.step_count, fields=fields, dem=state,
+                     info={"run": run_id, "wall_s": wall_s,
+                           "stage_s": dict(cp.wall_s)}, comm=cp.fluid.comm)
+
+
+def resume(root, cp, run_id: dict) -> tuple[list, float]:
+    """Continue a run from its checkpoint in `root` (collective): returns the track so
+    far and the wall time (s) spent on it. The run must be the same (case, cells per
+    d, dim, kappa, virtual mass) on the same number of ranks."""
+    ck = checkpoint.read(root, cp.fluid.comm)
+    if ck.info["run"] != run_id:
+        raise SystemExit(f"falling_sphere: the checkpoint in {root} is of another run "
+                         f"({ck.info['run']}, this one {run_id}); use another --checkpoint")
+    set_fluid_state({"fluid": cp.fluid}, cp.fluid, ck.fields)
+    set_dem_state(cp.dem, ck.dem)
+    cp.set_state({k.partition(".")[2]: v for k, v in ck.dem.items()
+                  if k.startswith("coupling.")})
+    cp.projection.update()  # beta and u_s of the restored sphere
+    cp.penalty.update()
+    cp.wall_s.update(ck.info["stage_s"])
+    return [tuple(r) for r in ck.dem["track"]], float(ck.info["wall_s"])
+
+
 def run(case: str = "seed", cells: float = 8, *, log_every: int = 50, comm=MPI.COMM_WORLD,
-        kappa: float = KAPPA, virtual_mass: float = VIRTUAL_MASS, dim: int = 2):
+        kappa: float = KAPPA, virtual_mass: float = VIRTUAL_MASS, dim: int = 2,
+        checkpoint_dir=None, checkpoint_every: int = 25, max_wall: float | None = None,
+        max_steps: int | None = None):
     """Release the sphere and track it; returns a dict of the results (SI).
-    dim 2: axisymmetric; 3: the quarter cylinder (build)."""
+    dim 2: axisymmetric; 3: the quarter cylinder (build). checkpoint_dir: write the
+    whole state there every `checkpoint_every` steps, and first continue from the
+    checkpoint it holds (bit for bit; wall_s then sums the segments). max_wall (s) or
+    max_steps (steps of this segment): stop early with a checkpoint and return
+    {"complete": False, "t": ..., "steps": ...}: the same call continues the run."""
     c = CASES[case]
+    if checkpoint_dir is None and (max_wall is not None or max_steps is not None):
+        raise ValueError("falling_sphere: max_wall / max_steps stop a run with a checkpoint: "
+                         "give checkpoint_dir too")
     tic = time.perf_counter()
     domain, cp = build(case, cells, comm, kappa, virtual_mass, dim)
     setup_s = time.perf_counter() - tic
     clumps = cp.dem.clumps
-    track = [(0.0, c["z0"], 0.0)]
+    track, spent = [(0.0, c["z0"], 0.0)], 0.0
+    run_id = {"case": case, "cells": float(cells), "dim": dim, "kappa": float(kappa),
+              "virtual_mass": float(virtual_mass)}
+    if checkpoint_dir is not None and checkpoint.latest(checkpoint_dir) is not None:
+        track, spent = resume(checkpoint_dir, cp, run_id)
+        if comm.rank == 0:
+            print(f"  continued from t = {cp.t:.4f} s (step {cp.step_count})", flush=True)
     tic = time.perf_counter()
+    done = 0
     while cp.t < c["t_end"] - 1e-12 and clumps.x[0, 2] > WALL_DISTANCE * D:
+        late = max_wall is not None and time.perf_counter() - tic > max_wall
+        if (max_steps is not None and done >= max_steps) or comm.bcast(late, root=0):
+            save(checkpoint_dir, cp, track, spent + time.perf_counter() - tic, run_id)
+            return {"complete": False, "t": cp.t, "steps": cp.step_count}
         s = cp.step()
+        done += 1
         track.append((s.t, clumps.x[0, 2], clumps.v[0, 2]))
         if log_every and s.step % log_every == 0 and comm.rank == 0:
             print(f"  step {s.step:5d}  t {s.t:.4f} s  dt {s.dt:.2e} s  CFL {s.cfl:.2f}  "
                   f"z {clumps.x[0, 2] * 1e3:.2f} mm  v {clumps.v[0, 2]:.5f} m/s", flush=True)
-    wall_s = time.perf_counter() - tic
+        if checkpoint_dir is not None and s.step % checkpoint_every == 0:
+            save(checkpoint_dir, cp, track, spent + time.perf_counter() - tic, run_id)
+    wall_s = spent + time.perf_counter() - tic
     track = np.array(track)
     t, v = track[:, 0], -track[:, 2]
     tail = t >= 0.9 * t[-1]
@@ -167,7 +224,8 @@ def run(case: str = "seed", cells: float = 8, *, log_every: int = 50, comm=MPI.C
     fl = cp.fluid
     cells_global = domain.mesh.topology.index_map(dim).size_global
     dofs = fl.n_dofs
-    return {"case": case, "dim": dim, "cells_per_d": cells, "cells": cells_global, "dofs": dofs,
+    return {"complete": True, "case": case, "dim": dim, "cells_per_d": cells,
+            "cells": cells_global, "dofs": dofs,
             "steps": cp.step_count, "wall_s": wall_s, "setup_s": setup_s,
             "v_sim": v_sim, **ref, "error": abs(v_sim / ref["v_ref"] - 1.0),
             "re_sim": v_sim * D * c["rho_f"] / c["mu"], "t_end": float(t[-1]),

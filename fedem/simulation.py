@@ -191,6 +191,35 @@ FLUID_SCALARS = ("t", "step_count", "dt_prev", "last_cfl")
 DEM_SCALARS = ("t", "n_steps", "n_rebuilds", "dt")
 
 
+def fluid_state(objects: dict, fluid) -> dict:
+    """This rank's arrays of a flow: every dolfinx Function the named `objects`
+    ({name: solver object}) hold, the clocks of `fluid` (the Navier-Stokes object:
+    IPCS or CoupledNS) and its mesh nodes, so that :func:`set_fluid_state` can check
+    that a restart has the same mesh and partition."""
+    out = _function_arrays(objects) | _scalars(fluid, FLUID_SCALARS, "fluid")
+    out["mesh.x"] = fluid.msh.geometry.x.copy()
+    return out
+
+
+def set_fluid_state(objects: dict, fluid, arrays: dict) -> None:
+    """Put a :func:`fluid_state` back into the same objects of a run built alike
+    (collective: every rank checks its mesh nodes)."""
+    from dolfinx import fem
+
+    x = fluid.msh.geometry.x
+    same = x.shape == arrays["mesh.x"].shape and np.array_equal(x, arrays["mesh.x"])
+    if not diagnostics.global_min(fluid.comm, [float(same)])[0]:
+        raise ValueError("checkpoint: this run's mesh or its partition over the ranks "
+                         "differs from the checkpoint's (another gmsh version or "
+                         "partitioner?); it cannot continue it")
+    for name, obj in objects.items():
+        for k, v in vars(obj).items():
+            key = f"{name}.{k}"
+            if isinstance(v, fem.Function) and key in arrays:
+                v.x.array[:] = arrays[key]
+    _set_scalars(fluid, FLUID_SCALARS, "fluid", arrays, ints=("step_count",))
+
+
 def dem_state(dem) -> dict:
     """Every array of a fedem.dem.DEM and its ClumpSet (positions, velocities,
     contact lists, spring history, wall-contact slots, forces of the last step),
@@ -314,8 +343,7 @@ class Flow:
     def state(self) -> dict:
         """This rank's arrays and clocks of the flow, with its mesh nodes (to check
         that a restart has the same mesh and partition)."""
-        out = _function_arrays(self._objects()) | _scalars(self.fluid, FLUID_SCALARS, "fluid")
-        out["mesh.x"] = self.fluid.msh.geometry.x.copy()
+        out = fluid_state(self._objects(), self.fluid)
         if self.vof is not None:
             c = dataclasses.asdict(self.vof.counters)
             out |= {f"vof.counters.{k}": np.array(v, dtype=float) for k, v in c.items()}
@@ -323,20 +351,7 @@ class Flow:
         return out
 
     def set_state(self, arrays: dict) -> None:
-        from dolfinx import fem
-
-        x = self.fluid.msh.geometry.x
-        same = x.shape == arrays["mesh.x"].shape and np.array_equal(x, arrays["mesh.x"])
-        if not diagnostics.global_min(self.fluid.comm, [float(same)])[0]:
-            raise ValueError("checkpoint: this run's mesh or its partition over the ranks "
-                             "differs from the checkpoint's (another gmsh version or "
-                             "partitioner?); it cannot continue it")
-        for name, obj in self._objects().items():
-            for k, v in vars(obj).items():
-                key = f"{name}.{k}"
-                if isinstance(v, fem.Function) and key in arrays:
-                    v.x.array[:] = arrays[key]
-        _set_scalars(self.fluid, FLUID_SCALARS, "fluid", arrays, ints=("step_count",))
+        set_fluid_state(self._objects(), self.fluid, arrays)
         if self.vof is not None:
             c = self.vof.counters
             for f in dataclasses.fields(c):

@@ -24,3 +24,15 @@ def test_falling_sphere_two_ranks_match_serial():
     print(f"largest relative difference: fall distance {dz:.1e}, velocity {dv:.1e}")
     assert dz < 1e-6 and dv < 1e-6
     assert one["v"][-1] < -0.02  # it is falling
+
+
+@pytest.mark.mpi
+def test_falling_sphere_restart_on_two_ranks_is_bit_for_bit_and_serial(tmp_path):
+    """The benchmark's checkpoint (a run spread over sessions) on 2 ranks: 4 + 6 steps
+    through it are the 10 steps of a run that never stopped, bit for bit, and its
+    track is the serial one (1e-6, as above)."""
+    one = run_mpi(HERE / "falling_sphere_restart.py", [str(tmp_path / "one")], n=1)
+    two = run_mpi(HERE / "falling_sphere_restart.py", [str(tmp_path / "two")], n=2)
+    assert two["ranks"] == 2 and two["same"] and one["same"] and two["step"] == 10
+    t, z, v = one["track"]
+    assert two["track"] == pytest.approx([t, z, v], rel=1e-6) and v < 0
