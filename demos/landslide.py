@@ -74,7 +74,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import io
 import math
 import time
 from pathlib import Path
@@ -83,7 +82,7 @@ import numpy as np
 from mpi4py import MPI
 from scipy.spatial import ConvexHull
 
-from fedem.io.atomic import write_bytes
+from fedem.io.atomic import write_npz
 from fedem.scene import Scene
 from fedem.simulation import RunStopped, Simulation
 
@@ -155,9 +154,8 @@ class Landslide(Simulation):
         if self.snap is None and before >= level > xc[d - 1]:
             self.snap = (self.t, c.sphere_positions()[:, :d].copy(), vc.copy())
             if self.comm.rank == 0:  # the DEM state is the same on every rank
-                buf = io.BytesIO()
-                np.savez(buf, t=self.t, pts=self.snap[1], vc=vc)
-                write_bytes(self.snap_file, buf.getvalue())  # never a torn file
+                # never a torn file
+                write_npz(self.snap_file, {"t": np.array(self.t), "pts": self.snap[1], "vc": vc})
         while self.frames and self.t >= self.frames[0]:
             self.frames.pop(0)
             self.frame()

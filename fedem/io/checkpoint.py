@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from .atomic import fsync_dir, write_text
+from .atomic import fsync_dir, npz_bytes, write_text
 
 #: test hook: called as STAGE_HOOK(stage) at each step of a write (None: no-op),
 #: so a test can kill the writer at a known point
@@ -61,16 +61,6 @@ class Checkpoint:
     scene: str = ""
     info: dict = field(default_factory=dict)
     path: Path | None = None
-
-
-def _npz_bytes(arrays: dict) -> bytes:
-    for k, a in arrays.items():
-        if not isinstance(a, np.ndarray) or a.dtype == object:
-            raise TypeError(f"checkpoint array {k!r} must be a numpy array of numbers, "
-                            f"got {type(a).__name__}")
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    return buf.getvalue()
 
 
 def _write_file(path: Path, data: bytes, split_stage: str | None = None) -> str:
@@ -115,14 +105,14 @@ def write(root, *, t: float, step: int, fields: dict, dem: dict | None = None,
     name = comm.bcast(name, root=0)
     tmp = root / f".tmp-{name}"
     _stage("started")
-    data = _npz_bytes(dict(fields))
+    data = npz_bytes(dict(fields))
     mine = {"file": f"rank{comm.rank:04d}.npz", "sha256": _write_file(
         tmp / f"rank{comm.rank:04d}.npz", data, "rank file half written"),
         "arrays": sorted(fields)}
     ranks = comm.gather(mine, root=0)
     _stage("rank files written")
     if comm.rank == 0:
-        dem_sha = _write_file(tmp / "dem.npz", _npz_bytes(dict(dem or {})))
+        dem_sha = _write_file(tmp / "dem.npz", npz_bytes(dict(dem or {})))
         scene_sha = _write_file(tmp / "scene.toml", scene.encode())
         manifest = {"format": 1, "t": float(t), "step": int(step), "ranks": comm.size,
                     "rank_files": ranks, "dem": {"file": "dem.npz", "sha256": dem_sha},

@@ -15,7 +15,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from fedem.io import bodies, checkpoint, timeseries
+from fedem.io import atomic, bodies, checkpoint, timeseries
 from fedem.io.bodies import BodyWriter
 from fedem.io.timeseries import TimeSeries
 from tests.conftest import ROOT
@@ -54,6 +54,25 @@ def test_checkpoint_round_trip_is_bit_for_bit(tmp_path):
         assert same_bits(ck.fields[k], fields[k]), k
     for k in dem:
         assert same_bits(ck.dem[k], dem[k]), k
+
+
+def test_write_npz_replaces_the_file_with_the_same_bits(tmp_path):
+    """fedem.io.atomic.write_npz (the landslide demo's impact snapshot): the arrays come
+    back bit for bit, a second write replaces the first and leaves no temporary file;
+    anything but a numeric array is refused before the file is touched."""
+    path = tmp_path / "snap.npz"
+    arrays = awkward_fields()
+    atomic.write_npz(path, {"old": np.zeros(3)})
+    atomic.write_npz(path, arrays)
+    with np.load(path) as z:
+        assert sorted(z.files) == sorted(arrays)
+        for k in arrays:
+            assert same_bits(z[k], arrays[k]), k
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["snap.npz"]
+    with pytest.raises(TypeError, match="'t' must be a numpy array of numbers"):
+        atomic.write_npz(path, {"t": 0.5})
+    with np.load(path) as z:
+        assert sorted(z.files) == sorted(arrays)
 
 
 def test_checkpoint_keeps_the_newest_and_rejects_damage(tmp_path):
