@@ -1243,6 +1243,11 @@ def _check_boundary(scene: Scene, geo: Geometry) -> None:
             raise SceneError(_join(key, "kind"), f"{tag!r} is the axis r = 0: it takes "
                              "kind = \"free_slip\" (symmetry)")
         if bc.kind == "velocity_inlet":
+            if scene.two_phase:
+                raise SceneError(_join(key, "kind"), "velocity_inlet is not available in "
+                                 "water/air scenes yet: the air currents at the free surface "
+                                 "grow under the waves an inflow makes (a tank filled through "
+                                 "its wall blew up at t = 0.09 s); one-phase scenes take it")
             if len(bc.value) != geo.gdim:
                 raise SceneError(_join(key, "value"), f"needs {geo.gdim} components (m/s), "
                                  f"got {len(bc.value)}")

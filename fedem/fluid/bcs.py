@@ -63,6 +63,28 @@ class OpenTop:
     p: float = 0.0
 
 
+def inlet_function(V, c: VelocityInlet, facets):
+    """The inlet velocity as a function g of the (collapsed) velocity space V, set in
+    the cells next to `facets`, and update(t): g = c.value at time t (s)."""
+    msh = V.mesh
+    tdim, gdim = msh.topology.dim, msh.geometry.dim
+    g = fem.Function(V)
+    cells = dfx.incident_entities(msh, facets, tdim - 1, tdim)
+    val = c.value
+    if callable(val):
+        def update(t):
+            dfx.interpolate(g, lambda x: val(x, t), cells)
+    else:
+        vec = np.asarray(val, dtype=float)
+        if vec.shape != (gdim,):
+            raise ValueError(f"boundary {c.tag!r}: inlet value needs {gdim} components")
+
+        def update(t):
+            dfx.interpolate(g, lambda x: np.tile(vec[:, None], (1, x.shape[1])), cells)
+    update(0.0)
+    return g, update
+
+
 @dataclass
 class Built:
     """What the solver uses: Dirichlet conditions and boundary forms."""
@@ -118,20 +140,7 @@ def build(domain, V, Q, conditions, *, mu, r=None) -> Built:
             zero = np.zeros(gdim, dtype=PETSc.ScalarType)
             out.u_bcs.append(fem.dirichletbc(zero, dofs, V))
         elif isinstance(c, VelocityInlet):
-            g = fem.Function(V)
-            cells = dfx.incident_entities(msh, facets, tdim - 1, tdim)
-            val = c.value
-            if callable(val):
-                def update(t, g=g, val=val, cells=cells):
-                    dfx.interpolate(g, lambda x: val(x, t), cells)
-            else:
-                vec = np.asarray(val, dtype=float)
-                if vec.shape != (gdim,):
-                    raise ValueError(f"boundary {c.tag!r}: inlet value needs {gdim} components")
-
-                def update(t, g=g, vec=vec, cells=cells):
-                    dfx.interpolate(g, lambda x: np.tile(vec[:, None], (1, x.shape[1])), cells)
-            update(0.0)
+            g, update = inlet_function(V, c, facets)
             out.u_updates.append(update)
             dofs = fem.locate_dofs_topological(V, tdim - 1, facets)
             out.u_bcs.append(fem.dirichletbc(g, dofs))

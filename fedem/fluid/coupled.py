@@ -64,7 +64,8 @@ iterations), then, up to LU_FALLBACK_MAX unknowns, with an LU; above, the
 step fails (SolverDivergedError: the run stops with its last checkpoint).
 
 Boundary conditions: NoSlip, FreeSlip on axis-aligned planes (normal
-component fixed), Outlet and OpenTop as the natural traction
+component fixed), VelocityInlet (its value at t^n+1 each step; scenes use it
+with one phase only: fedem.scene), Outlet and OpenTop as the natural traction
 sigma n = -p_bc n (so an open top is at ambient pressure, for inflow and
 outflow alike). Backflow: with v = u the convection term leaves
 (rho/2) (u.n) |u|^2 on open boundaries, an energy source where air flows
@@ -241,7 +242,7 @@ class CoupledNS:
         msh = self.msh
         tdim = msh.topology.dim
         msh.topology.create_connectivity(tdim - 1, tdim)
-        self.bcs, self.open, p_facets = [], [], []
+        self.bcs, self.open, p_facets, updates = [], [], [], []
         for c in conditions:
             facets = domain.facets(c.tag)
             if isinstance(c, bcmod.NoSlip):
@@ -256,13 +257,18 @@ class CoupledNS:
                 Vi, _ = Wi.collapse()
                 dofs = fem.locate_dofs_topological((Wi, Vi), tdim - 1, facets)
                 self.bcs.append(fem.dirichletbc(fem.Function(Vi), dofs, Wi))
+            elif isinstance(c, bcmod.VelocityInlet):
+                g, update = bcmod.inlet_function(V, c, facets)
+                updates.append(update)
+                dofs = fem.locate_dofs_topological((W.sub(0), V), tdim - 1, facets)
+                self.bcs.append(fem.dirichletbc(g, dofs, W.sub(0)))
             elif isinstance(c, (bcmod.Outlet, bcmod.OpenTop)):
                 self.open.append((domain.facet_id(c.tag), float(c.p)))
                 p_facets.append((fem.locate_dofs_topological(Q, tdim - 1, facets), c))
             else:
                 raise NotImplementedError(f"coupled solver: {type(c).__name__} on {c.tag!r} "
                                           "is not supported yet (use IPCS)")
-        self.built = bcmod.Built([], [], p_facets,
+        self.built = bcmod.Built([], updates, p_facets,
                                  ufl.Measure("ds", domain=msh, subdomain_data=domain.facet_tags))
         self.p_target = fem.Function(Q)
         self.p_dofs = (np.unique(np.concatenate([d for d, _ in p_facets])) if p_facets
@@ -462,6 +468,8 @@ class CoupledNS:
         t0 = time.perf_counter()
         dt = self.next_dt() if dt is None else float(dt)
         self._shift_levels(dt)
+        for update in self.built.u_updates:  # inlet values at t^n+1
+            update(self.t + dt)
         A = self.A
         A.zeroEntries()
         dfx.fem_petsc.assemble_matrix(A, self.a_form, self.bcs)

@@ -42,9 +42,46 @@ def test_two_layer_rest_state_is_exact(top):
 
 
 def test_unsupported_conditions_are_named():
-    dom = mesh.tank((1.0, H), 0.2)
-    with pytest.raises(NotImplementedError, match="VelocityInlet on 'left'"):
-        CoupledNS(dom, [fluid.VelocityInlet(tag="left", value=(1.0, 0.0))])
+    dom = mesh.dfg_channel(0.1, 0.05)
+    with pytest.raises(NotImplementedError, match="free slip on 'cylinder' needs an axis"):
+        CoupledNS(dom, [fluid.FreeSlip(tag="cylinder")])
+
+
+@pytest.mark.parametrize("start", ["exact", "rest"])
+def test_velocity_inlets_give_plane_poiseuille_exactly(start):
+    """Velocity inlets on the monolithic solver (one phase): the parabola prescribed at
+    both ends of a channel (a closed domain, the pressure pinned) is plane Poiseuille
+    flow, which P2/P1 holds exactly, its pressure up to the constant: kept from the
+    exact state, and reached from rest when the inlets' value ramps up in time (it is
+    set at t^n+1 each step). (With a do-nothing outlet the solver's symmetric traction
+    mu (grad u + grad u^T) n is not Poiseuille's.)"""
+    L, Hc, U, mu = 2.0, 1.0, 1.0, 0.1
+
+    def u_exact(x):
+        return np.vstack([4 * U * x[1] * (Hc - x[1]) / Hc**2, 0 * x[0]])
+
+    def p_exact(x):
+        return 8 * mu * U / Hc**2 * (L - x[0])
+
+    ramp = (lambda t: 1.0) if start == "exact" else (lambda t: min(t / 0.5, 1.0))
+    conds = [fluid.VelocityInlet(tag=t, value=lambda x, t: ramp(t) * u_exact(x))
+             for t in ("left", "right")] + [fluid.NoSlip(tag=t) for t in ("bottom", "top")]
+    dom = mesh.tank((L, Hc), 0.15)
+    s = CoupledNS(dom, conds, rho=1.0, mu=mu, time_stepping=fluid.TimeStepping(dt=0.05))
+    if start == "exact":
+        s.set_initial(u_exact, p_exact)
+    ue, pe = fem.Function(s.V), fem.Function(s.Q)
+    ue.interpolate(u_exact)
+    pe.interpolate(p_exact)
+    s.step()
+    at_inlet = np.repeat(np.abs(s.V.tabulate_dof_coordinates()[:, 0]) < 1e-12, 2)
+    np.testing.assert_allclose(s.u.x.array[at_inlet], ramp(0.05) * ue.x.array[at_inlet],
+                               rtol=0, atol=1e-14)  # the value of t^1 = dt
+    for _ in range(29 if start == "exact" else 149):
+        s.step()
+    tol = 1e-9 if start == "exact" else 1e-6
+    assert np.abs(s.u.x.array - ue.x.array).max() < tol * U
+    assert np.ptp(s.p.x.array - pe.x.array) < 10 * tol * p_exact(np.zeros((3, 1)))[0]
 
 
 def test_backflow_term_makes_open_boundaries_energy_stable():

@@ -46,6 +46,11 @@ def dry_grains() -> dict:
     return d
 
 
+def planar_water() -> dict:
+    """dam_break's tank full of water: one phase (velocity inlets are one-phase)."""
+    return edit(dam_break(), "phases.initial", delete=True)
+
+
 def falling_sphere_3d() -> dict:
     """A sphere on the vertical centre line of a 3-D tank full of water."""
     return {
@@ -138,10 +143,11 @@ BAD = [
     ("key of another kind", edit(dam_break(), "boundary.left", {"kind": "no_slip", "p": 0.0}),
      "boundary.left.p", "unknown key for kind 'no_slip'"),
     ("inlet value of 3 components",
-     edit(dam_break(), "boundary.left", {"kind": "velocity_inlet", "value": [1.0, 0.0, 0.0]}),
+     edit(planar_water(), "boundary.left", {"kind": "velocity_inlet", "value": [1.0, 0.0, 0.0]}),
      "boundary.left.value", "2 components"),
     ("inlet expression with an unknown name",
-     edit(dam_break(), "boundary.left", {"kind": "velocity_inlet", "value": ["sin(w*t)", 0.0]}),
+     edit(planar_water(), "boundary.left",
+          {"kind": "velocity_inlet", "value": ["sin(w*t)", 0.0]}),
      "boundary.left.value[0]", "unknown name 'w'"),
     ("unknown template", edit(dam_break(), "bodies[0].template", "sphre"), "bodies[0].template",
      "did you mean 'sphere'"),
@@ -203,6 +209,9 @@ BAD = [
     ("a block solver with a kept LU",
      edit(edit(dam_break(), "numerics.reuse_lu", 10), "numerics.linear_solver", "block"),
      "numerics.linear_solver", "keeps no LU"),
+    ("a velocity inlet in a water/air scene",
+     edit(dam_break(), "boundary.left", {"kind": "velocity_inlet", "value": [0.1, 0.0]}),
+     "boundary.left.kind", "not available in water/air scenes yet"),
     ("an unknown convection form", edit(falling_sphere_3d(), "numerics.convection", "upwind"),
      "numerics.convection", "must be one of"),
     ("a convection form for water/air", edit(dam_break(), "numerics.convection", "advective"),
