@@ -50,8 +50,11 @@ def parse(argv=None):
 def main(argv=None) -> dict:
     a = parse(argv)
     lv = LEVELS[a.level]
-    r = case.run(a.case, lv["cells"], log_every=0, dim=a.dim, checkpoint_dir=a.checkpoint,
-                 max_wall=a.max_wall)
+    try:
+        r = case.run(a.case, lv["cells"], log_every=0, dim=a.dim, checkpoint_dir=a.checkpoint,
+                     max_wall=a.max_wall)
+    except ValueError as e:  # a checkpoint of another run, a bad --max-wall
+        raise SystemExit(str(e)) from None
     if not r["complete"]:  # one segment of a run spread over several sessions
         if case.MPI.COMM_WORLD.rank == 0:
             print(f"falling_sphere: stopped at t = {r['t']:.4f} s (step {r['steps']}) with a "

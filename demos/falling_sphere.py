@@ -51,7 +51,14 @@ from fedem import dem, fluid, mesh
 from fedem.coupling import Penalty, Projection, ResolvedCoupling
 from fedem.fluid.ipcs import IPCS, TimeStepping
 from fedem.io import checkpoint
-from fedem.simulation import dem_state, fluid_state, set_dem_state, set_fluid_state
+from fedem.simulation import (
+    coupling_state,
+    dem_state,
+    fluid_state,
+    set_coupling_state,
+    set_dem_state,
+    set_fluid_state,
+)
 
 G = 9.81
 D = 1.67e-3  # m
@@ -150,7 +157,7 @@ def save(root, cp, track, wall_s: float, run_id: dict) -> None:
     """Checkpoint a run (fedem.io.checkpoint, atomic; collective): the fluid, the DEM,
     the coupling, the track so far and the wall time (s) spent on it."""
     fields = fluid_state({"fluid": cp.fluid}, cp.fluid)
-    state = dem_state(cp.dem) | {f"coupling.{k}": v for k, v in cp.state().items()}
+    state = dem_state(cp.dem) | coupling_state(cp)
     state["track"] = np.array(track)
     checkpoint.write(root, t=cp.t, step=cp.step_count, fields=fields, dem=state,
                      info={"run": run_id, "wall_s": wall_s,
@@ -160,17 +167,15 @@ def save(root, cp, track, wall_s: float, run_id: dict) -> None:
 def resume(root, cp, run_id: dict) -> tuple[list, float]:
     """Continue a run from its checkpoint in `root` (collective): returns the track so
     far and the wall time (s) spent on it. The run must be the same (case, cells per
-    d, dim, kappa, virtual mass) on the same number of ranks."""
+    d, dim, kappa, virtual mass) on the same number of ranks (ValueError otherwise)."""
     ck = checkpoint.read(root, cp.fluid.comm)
     if ck.info["run"] != run_id:
-        raise SystemExit(f"falling_sphere: the checkpoint in {root} is of another run "
-                         f"({ck.info['run']}, this one {run_id}); use another --checkpoint")
+        raise ValueError(f"falling_sphere: the checkpoint in {root} is of another run "
+                         f"({ck.info['run']}, this one {run_id}); use another checkpoint "
+                         "directory")
     set_fluid_state({"fluid": cp.fluid}, cp.fluid, ck.fields)
     set_dem_state(cp.dem, ck.dem)
-    cp.set_state({k.partition(".")[2]: v for k, v in ck.dem.items()
-                  if k.startswith("coupling.")})
-    cp.projection.update()  # beta and u_s of the restored sphere
-    cp.penalty.update()
+    set_coupling_state(cp, ck.dem)
     cp.wall_s.update(ck.info["stage_s"])
     return [tuple(r) for r in ck.dem["track"]], float(ck.info["wall_s"])
 
@@ -181,14 +186,20 @@ def run(case: str = "seed", cells: float = 8, *, log_every: int = 50, comm=MPI.C
         max_steps: int | None = None):
     """Release the sphere and track it; returns a dict of the results (SI).
     dim 2: axisymmetric; 3: the quarter cylinder (build). checkpoint_dir: write the
-    whole state there every `checkpoint_every` steps, and first continue from the
-    checkpoint it holds (bit for bit; wall_s then sums the segments). max_wall (s) or
-    max_steps (steps of this segment): stop early with a checkpoint and return
-    {"complete": False, "t": ..., "steps": ...}: the same call continues the run."""
+    whole state there every `checkpoint_every` steps and at the end, and first continue
+    from the checkpoint it holds (bit for bit; wall_s then sums the segments; a finished
+    run's checkpoint gives its results again). max_wall (s of stepping, after the set-up;
+    checked after each step, so a segment makes at least one step and may overrun by
+    one step and a checkpoint) or max_steps (steps of this segment): stop early with a
+    checkpoint and return {"complete": False, "t": ..., "steps": ...}: the same call
+    continues the run."""
     c = CASES[case]
     if checkpoint_dir is None and (max_wall is not None or max_steps is not None):
         raise ValueError("falling_sphere: max_wall / max_steps stop a run with a checkpoint: "
                          "give checkpoint_dir too")
+    if not checkpoint_every >= 1 or (max_wall is not None and not max_wall > 0):
+        raise ValueError(f"falling_sphere: checkpoint_every must be >= 1 and max_wall > 0 s, "
+                         f"got {checkpoint_every!r} and {max_wall!r}")
     tic = time.perf_counter()
     domain, cp = build(case, cells, comm, kappa, virtual_mass, dim)
     setup_s = time.perf_counter() - tic
@@ -196,14 +207,15 @@ def run(case: str = "seed", cells: float = 8, *, log_every: int = 50, comm=MPI.C
     track, spent = [(0.0, c["z0"], 0.0)], 0.0
     run_id = {"case": case, "cells": float(cells), "dim": dim, "kappa": float(kappa),
               "virtual_mass": float(virtual_mass)}
-    if checkpoint_dir is not None and checkpoint.latest(checkpoint_dir) is not None:
+    if checkpoint_dir is not None and comm.bcast(  # rank 0's view, as checkpoint.read's
+            checkpoint.latest(checkpoint_dir) is not None if comm.rank == 0 else None, root=0):
         track, spent = resume(checkpoint_dir, cp, run_id)
         if comm.rank == 0:
             print(f"  continued from t = {cp.t:.4f} s (step {cp.step_count})", flush=True)
     tic = time.perf_counter()
     done = 0
     while cp.t < c["t_end"] - 1e-12 and clumps.x[0, 2] > WALL_DISTANCE * D:
-        late = max_wall is not None and time.perf_counter() - tic > max_wall
+        late = max_wall is not None and done > 0 and time.perf_counter() - tic > max_wall
         if (max_steps is not None and done >= max_steps) or comm.bcast(late, root=0):
             save(checkpoint_dir, cp, track, spent + time.perf_counter() - tic, run_id)
             return {"complete": False, "t": cp.t, "steps": cp.step_count}
@@ -216,6 +228,8 @@ def run(case: str = "seed", cells: float = 8, *, log_every: int = 50, comm=MPI.C
         if checkpoint_dir is not None and s.step % checkpoint_every == 0:
             save(checkpoint_dir, cp, track, spent + time.perf_counter() - tic, run_id)
     wall_s = spent + time.perf_counter() - tic
+    if checkpoint_dir is not None and done > 0:  # the end: a repeated call only reports
+        save(checkpoint_dir, cp, track, wall_s, run_id)
     track = np.array(track)
     t, v = track[:, 0], -track[:, 2]
     tail = t >= 0.9 * t[-1]

@@ -461,9 +461,9 @@ class Scene:
     def convection(self) -> str:
         """The IPCS convection form of a one-phase run: numerics.convection, "auto"
         resolved: "advective" when a boundary is a velocity inlet (in a through-flow
-        the Temam term turns IPCS's divergence error into a forcing of the mean flow,
-        and a plug inflow at a cell Reynolds number of 1e3 or more blows up:
-        fedem.fluid.ipcs), "skew" otherwise (energy-neutral, and more accurate where
+        the Temam term turns IPCS's divergence error into a forcing of the mean flow:
+        a plug inflow at a cell Reynolds number of 2e4 blows up, fedem.fluid.ipcs),
+        "skew" otherwise (energy-neutral, and more accurate where
         both are stable: the DFG lift)."""
         c = self.numerics.convection
         if c != "auto":
@@ -1174,9 +1174,10 @@ def _check_settings(scene: Scene, geo: Geometry) -> None:
     if n.convection not in CONVECTIONS:
         raise SceneError("numerics.convection", f"must be one of {CONVECTIONS}, got "
                          f"{n.convection!r}")
-    if n.convection != "auto" and scene.two_phase:
+    if n.convection != "auto" and (scene.two_phase or not scene.phases.fluid):
         raise SceneError("numerics.convection", "applies to one-phase scenes only (IPCS); "
-                         "water/air runs on the monolithic solver's own skew form")
+                         "water/air runs on the monolithic solver's own skew form, a dry "
+                         "scene has no flow")
     if n.linear_solver == "block" and n.reuse_lu:
         raise SceneError("numerics.linear_solver", "'block' keeps no LU: set "
                          "numerics.reuse_lu = 0 or linear_solver = 'lu'")

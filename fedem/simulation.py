@@ -220,6 +220,22 @@ def set_fluid_state(objects: dict, fluid, arrays: dict) -> None:
     _set_scalars(fluid, FLUID_SCALARS, "fluid", arrays, ints=("step_count",))
 
 
+def coupling_state(coupling) -> dict:
+    """{coupling.name: array} of a fedem.coupling.ResolvedCoupling (its held force,
+    histories and watch), to be stored beside the :func:`dem_state`."""
+    return {f"coupling.{k}": v for k, v in coupling.state().items()}
+
+
+def set_coupling_state(coupling, arrays: dict) -> None:
+    """Put a :func:`coupling_state` back (the keys of `arrays` without the prefix are
+    ignored) and renew the solid fraction and rigid velocity of the restored bodies;
+    the DEM must be restored first."""
+    coupling.set_state({k.partition(".")[2]: v for k, v in arrays.items()
+                        if k.startswith("coupling.")})
+    coupling.projection.update()  # beta and u_s of the restored clumps
+    coupling.penalty.update()
+
+
 def dem_state(dem) -> dict:
     """Every array of a fedem.dem.DEM and its ClumpSet (positions, velocities,
     contact lists, spring history, wall-contact slots, forces of the last step),
@@ -351,6 +367,7 @@ class Flow:
         return out
 
     def set_state(self, arrays: dict) -> None:
+        """Put a :meth:`state` back (collective; the same mesh and partition)."""
         set_fluid_state(self._objects(), self.fluid, arrays)
         if self.vof is not None:
             c = self.vof.counters
@@ -566,7 +583,9 @@ class Simulation:
         from .io import checkpoint
 
         root = Path(restart)
-        if (root / "checkpoint" / checkpoint.LATEST).is_file():
+        # rank 0 decides (checkpoint.read trusts its view of the directory too)
+        if self.comm.bcast((root / "checkpoint" / checkpoint.LATEST).is_file()
+                           if self.comm.rank == 0 else None, root=0):
             root = root / "checkpoint"
         ck = checkpoint.read(root, self.comm)
         old = Scene.from_toml(ck.scene).to_dict()
@@ -717,7 +736,7 @@ class Simulation:
             self.flow.fluid.refactor()
         dem = dem_state(self.dem) if self.dem is not None else None
         if self.coupling is not None:
-            dem |= {f"coupling.{k}": v for k, v in self.coupling.state().items()}
+            dem |= coupling_state(self.coupling)
         info = {"t": self.t, "step": self.step_count, "n_out": self.n_out,
                 "segment": self.segment, "last_dt": self.last_dt, "last_cfl": self.last_cfl}
         return checkpoint.write(self.checkpoint_dir, t=self.t, step=self.step_count,
@@ -731,10 +750,7 @@ class Simulation:
         if self.dem is not None:
             set_dem_state(self.dem, ck.dem)
         if self.coupling is not None:
-            self.coupling.set_state({k.partition(".")[2]: v for k, v in ck.dem.items()
-                                     if k.startswith("coupling.")})
-            self.projection.update()  # beta and u_s of the restored clumps
-            self.penalty.update()
+            set_coupling_state(self.coupling, ck.dem)
         i = ck.info
         self.t, self.step_count, self.n_out = float(i["t"]), int(i["step"]), int(i["n_out"])
         self.last_dt, self.last_cfl = float(i["last_dt"]), float(i["last_cfl"])

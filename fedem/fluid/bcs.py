@@ -64,8 +64,8 @@ class OpenTop:
 
 
 def inlet_function(V, c: VelocityInlet, facets):
-    """The inlet velocity as a function g of the (collapsed) velocity space V, set in
-    the cells next to `facets`, and update(t): g = c.value at time t (s)."""
+    """The inlet velocity (m/s) as a function g of the (collapsed) velocity space V,
+    set in the cells next to `facets`, and update(t): g = c.value at time t (s)."""
     msh = V.mesh
     tdim, gdim = msh.topology.dim, msh.geometry.dim
     g = fem.Function(V)

@@ -32,7 +32,7 @@ u_e is only weakly divergence-free; "advective" leaves it out. The Temam term
 is not Galilean invariant: in a through-flow of mean velocity U it forces the
 momentum with (rho/2) div(u_e) U, and IPCS's divergence error then grows. A
 plug inflow of 1 m/s through a 0.4 x 0.1 m channel (h = 2 cm, water) blows up
-by t = 0.5 s with it and decays to the exact plug without it (cell Reynolds
+with it (at t = 0.49 s) and decays towards the exact plug without it (cell Reynolds
 number 2e4; tests/unit/test_ipcs_exact.py); at a cell Reynolds number of 20
 both are exact. Where both are stable the skew form is the more accurate (DFG
 quick: c_L,max 1.5 % against 3.9 % off the reference).

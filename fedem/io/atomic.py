@@ -41,7 +41,7 @@ def npz_bytes(arrays: dict) -> bytes:
     """The .npz file (uncompressed, each array's dtype kept: a round trip is bit for
     bit) of {name: numpy array of numbers}, as bytes."""
     for k, a in arrays.items():
-        if not isinstance(a, np.ndarray) or a.dtype == object:
+        if not isinstance(a, np.ndarray) or a.dtype.kind not in "biufc":
             raise TypeError(f"array {k!r} must be a numpy array of numbers, "
                             f"got {type(a).__name__}")
     buf = io.BytesIO()

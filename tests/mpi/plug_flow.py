@@ -13,4 +13,4 @@ from tests.unit.test_ipcs_exact import plug_flow  # noqa: E402
 
 dev = plug_flow("advective", 60)
 if MPI.COMM_WORLD.rank == 0:
-    print(json.dumps({"dev": list(map(float, dev))}))
+    print(json.dumps({"ranks": MPI.COMM_WORLD.size, "dev": list(map(float, dev))}))

@@ -39,6 +39,7 @@ def test_advective_plug_flow_two_ranks_match_serial():
     """The IPCS convection option (the advective form) on 2 ranks: the deviation from the
     plug every 10 steps is the serial one."""
     one, two = run_mpi(HERE / "plug_flow.py", n=1), run_mpi(HERE / "plug_flow.py", n=2)
+    assert (one["ranks"], two["ranks"]) == (1, 2)
     a, b = np.array(one["dev"]), np.array(two["dev"])
     assert a.min() > 0.01  # the start-up transient, not round-off
     assert np.abs(a - b).max() <= 1e-8 * a.max()

@@ -69,8 +69,9 @@ def test_write_npz_replaces_the_file_with_the_same_bits(tmp_path):
         for k in arrays:
             assert same_bits(z[k], arrays[k]), k
     assert sorted(p.name for p in tmp_path.iterdir()) == ["snap.npz"]
-    with pytest.raises(TypeError, match="'t' must be a numpy array of numbers"):
-        atomic.write_npz(path, {"t": 0.5})
+    for bad in (0.5, np.array(["a"]), np.array([None])):
+        with pytest.raises(TypeError, match="'t' must be a numpy array of numbers"):
+            atomic.write_npz(path, {"t": bad})
     with np.load(path) as z:
         assert sorted(z.files) == sorted(arrays)
 

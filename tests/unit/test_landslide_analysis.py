@@ -30,13 +30,14 @@ def test_flume_bank_is_the_scenes_ramp():
 
 
 def test_site_bank_fitted_from_the_mesh_matches_the_geo():
-    """meshes/site_landslide.geo lofts the bank through sections at y = 1 m (33 deg,
-    toe at z = 0.12 m) and y = 2 m (34 deg, toe 0.16 m) from z = 1.8 m; about the axis
-    y = 1.5 m the fitted plane's angle, the shoreline of the level 0.7 m and the depth
-    over the toe lie between the two sections' values."""
+    """meshes/site_landslide.geo (1 m wide) lofts the bank through sections at
+    y = 1/3 m (33 deg, toe at z = 0.12 m) and y = 2/3 m (34 deg, toe 0.16 m) from
+    z = 1.8 m; about the gauges' axis y = 0.5 m the fitted plane's angle, the shoreline
+    of the level 0.7 m and the depth over the toe lie between the two sections' values."""
     s = Scene.from_toml(demo.SCENE_3D)
     dom = mesh.load(s.mesh_file())
-    b = demo.bank_3d(dom.walls, 0.7, y_axis=1.5)
+    assert s.output.gauges[0].start[1] == 0.5
+    b = demo.bank_3d(dom.walls, 0.7, y_axis=0.5)
     assert 33.0 - 0.3 <= b["alpha"] <= 34.0 + 0.3
     lo, hi = (1.8 - 0.7) / math.tan(math.radians(34.0)), (1.8 - 0.7) / math.tan(math.radians(33.0))
     assert lo - 0.03 <= b["x_shore"] <= hi + 0.03

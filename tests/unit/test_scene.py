@@ -216,6 +216,8 @@ BAD = [
      "numerics.convection", "must be one of"),
     ("a convection form for water/air", edit(dam_break(), "numerics.convection", "advective"),
      "numerics.convection", "one-phase scenes only"),
+    ("a convection form without a fluid", edit(dry_grains(), "numerics.convection", "skew"),
+     "numerics.convection", "a dry scene has no flow"),
 ]
 
 
@@ -349,6 +351,9 @@ def test_convection_auto_is_advective_with_a_velocity_inlet_only():
     assert s.convection() == "advective" and "(advective convection)" in s.model()
     forced = Scene.from_dict(edit(inlet, "numerics.convection", "skew")).validate()
     assert forced.convection() == "skew"
+    from fedem.fluid import ipcs
+
+    assert set(sc.CONVECTIONS) == {"auto"} | ipcs.CONVECTION  # the scene offers the solver's
 
 
 def test_cheaper_hints_only_when_they_apply():
