@@ -26,7 +26,8 @@ TOML layout (every key optional unless marked; kinds are tagged by ``kind``)::
     [phases.initial]              # absent: one phase (water), no VOF
     kind = "box"                  # level (level) | box (lo, hi) | expression (expression)
     [boundary.top]                # per tag; tags not listed are no-slip walls
-    kind = "open_top"             # no_slip | free_slip (gamma) | velocity_inlet (value)
+    kind = "open_top"             # no_slip | free_slip (gamma) | velocity_inlet (value,
+                                  # alpha: water/air scenes)
                                   # | outlet (p) | open_top (p)
     [[bodies]]                    # template: sphere (R) | two_sphere (R, separation)
     template = "sphere"           # | rock (R, elongation, n_spheres, seed)
@@ -39,7 +40,9 @@ TOML layout (every key optional unless marked; kinds are tagged by ``kind``)::
     [numerics]                    # degree, vof_sharpening, vof_cfl, kappa, virtual_mass,
                                   # dem_substeps, dem_dt_safety, min_cells_per_diameter, petsc,
                                   # reuse_lu, linear_solver (auto | lu | block),
-                                  # convection (auto | skew | advective)
+                                  # convection (auto | skew | advective),
+                                  # gravity_form (auto | volume | interface),
+                                  # inertia (auto | bdf2 | energy)
     [output]                      # interval, fields, bodies, tracks,
                                   # [[output.gauges]] (name, points | start, end, n)
 
@@ -79,6 +82,8 @@ class SceneError(ValueError):
 MODES = ("3d", "planar", "axisymmetric")
 LINEAR_SOLVERS = ("auto", "lu", "block")  # numerics.linear_solver
 CONVECTIONS = ("auto", "skew", "advective")  # numerics.convection
+GRAVITY_FORMS = ("auto", "volume", "interface")  # numerics.gravity_form
+INERTIAS = ("auto", "bdf2", "energy")  # numerics.inertia
 FIELDS = ("u", "p", "alpha", "beta")
 PETSC_GROUPS = ("momentum", "pressure", "correction")
 MIN_CELLS_PER_DIAMETER = 4.0
@@ -216,14 +221,20 @@ class Body:
 class Boundary:
     """The condition on one boundary tag: kind no_slip, free_slip (Nitsche
     penalty gamma), velocity_inlet (value: gdim numbers, m/s, or expressions of
-    x, y, z, t), outlet or open_top (ambient pressure p, Pa)."""
+    x, y, z, t; in a water/air scene also alpha, the water fraction that enters: a
+    number in [0, 1] or an expression of x, y, z, t, e.g. "y < 0.1", taken at each
+    facet's midpoint; a step in the value should lie between mesh nodes, since a
+    node's coordinates carry round-off that differs between partitions), outlet or
+    open_top (ambient pressure p, Pa)."""
 
     KEYS: ClassVar[dict] = {"no_slip": (), "free_slip": ("gamma",),
-                            "velocity_inlet": ("value",), "outlet": ("p",), "open_top": ("p",)}
+                            "velocity_inlet": ("value", "alpha"), "outlet": ("p",),
+                            "open_top": ("p",)}
     kind: str
     p: float = 0.0
     gamma: float = 20.0
     value: tuple[float | str, ...] = ()
+    alpha: float | str | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -257,7 +268,11 @@ class Numerics:
     (block in 3-D, where an LU grows too costly, unless reuse_lu keeps one; LU in 2-D);
     convection: one-phase scenes: the IPCS predictor's convection, "skew" (with the
     Temam term, energy-neutral), "advective" or "auto" (advective with a velocity
-    inlet, skew otherwise; fedem.fluid.ipcs)."""
+    inlet, skew otherwise; fedem.fluid.ipcs); gravity_form: water/air scenes, "volume"
+    (rho g in every cell), "interface" (gravity on the interface potential) or "auto"
+    (interface with a velocity inlet, volume otherwise; fedem.vof.two_phase); inertia:
+    water/air scenes, "bdf2", "energy" (energy-stable BDF1) or "auto" (energy with
+    bodies or a velocity inlet, bdf2 otherwise; fedem.vof.two_phase)."""
 
     degree: int = 2
     vof_sharpening: float = 2.5
@@ -271,6 +286,8 @@ class Numerics:
     reuse_lu: int = 0
     linear_solver: str = "auto"
     convection: str = "auto"
+    gravity_form: str = "auto"
+    inertia: str = "auto"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -471,6 +488,31 @@ class Scene:
         inlet = any(b.kind == "velocity_inlet" for b in self.boundary.values())
         return "advective" if inlet else "skew"
 
+    def gravity_form(self) -> str:
+        """The gravity of a water/air run: numerics.gravity_form, "auto" resolved:
+        "interface" when a boundary is a velocity inlet (the level an inflow raises cuts
+        cells, where rho g is no pressure gradient: a tank filled through its wall grew
+        1.3 m/s of air current at the surface by t = 0.28 s with "volume", 0.13 m/s
+        with "interface", energy inertia both), "volume" otherwise (the more robust in
+        violent flow: fedem.vof.two_phase)."""
+        g = self.numerics.gravity_form
+        if g != "auto":
+            return g
+        inlet = any(b.kind == "velocity_inlet" for b in self.boundary.values())
+        return "interface" if inlet else "volume"
+
+    def inertia(self) -> str:
+        """The inertia of a water/air run: numerics.inertia, "auto" resolved: "energy"
+        with bodies (a moving body feeds the BDF2 form's energy source at the density
+        jump) or a velocity inlet (a 2 cm bore on 10 cm of water blew BDF2 up at
+        t = 0.19 s), "bdf2" otherwise (the energy form lags a dam-break front by ~20 %;
+        fedem.vof.two_phase)."""
+        i = self.numerics.inertia
+        if i != "auto":
+            return i
+        inlet = any(b.kind == "velocity_inlet" for b in self.boundary.values())
+        return "energy" if self.bodies or inlet else "bdf2"
+
     def model(self) -> str:
         """One line: what a run of this scene builds (dimension, phases, DEM,
         discretisation), plus a hint when it could run cheaper."""
@@ -499,12 +541,12 @@ class Scene:
             solid = "no bodies (no DEM, no coupling)"
         line = f"model: {dims} | {flow} | {solid}"
         if self.two_phase:  # fedem.vof.two_phase runs the monolithic solver
-            # with bodies TwoPhase takes the energy-stable inertia (fedem.vof.two_phase)
-            inertia = "energy-stable BDF1" if self.bodies else "BDF2"
+            inertia = {"energy": "energy-stable BDF1", "bdf2": "BDF2"}[self.inertia()]
             lu = {"block": "FGMRES on a Schur block preconditioner",
                   "lu": (f"GMRES on an LU kept up to {n.reuse_lu} iterations" if n.reuse_lu
                          else "a new LU each step")}[self.linear_solver()]
-            line += f" | monolithic Taylor-Hood P2/P1 ({inertia}, grad-div, {lu})"
+            grav = ", gravity on the interface" if self.gravity_form() == "interface" else ""
+            line += f" | monolithic Taylor-Hood P2/P1 ({inertia}, grad-div{grav}, {lu})"
         elif self.phases.fluid:
             line += f" | IPCS P{n.degree}/P{n.degree - 1} ({self.convection()} convection)"
         hint = self.hint()
@@ -1171,6 +1213,17 @@ def _check_settings(scene: Scene, geo: Geometry) -> None:
     if n.linear_solver != "auto" and not scene.two_phase:
         raise SceneError("numerics.linear_solver", "applies to water/air scenes only (the "
                          "monolithic solver); set numerics.petsc for one phase")
+    if n.inertia not in INERTIAS:
+        raise SceneError("numerics.inertia", f"must be one of {INERTIAS}, got {n.inertia!r}")
+    if n.inertia != "auto" and not scene.two_phase:
+        raise SceneError("numerics.inertia", "applies to water/air scenes only (one phase "
+                         "runs IPCS with BDF2)")
+    if n.gravity_form not in GRAVITY_FORMS:
+        raise SceneError("numerics.gravity_form", f"must be one of {GRAVITY_FORMS}, got "
+                         f"{n.gravity_form!r}")
+    if n.gravity_form != "auto" and not scene.two_phase:
+        raise SceneError("numerics.gravity_form", "applies to water/air scenes only (one "
+                         "phase takes rho g, balanced by the pressure exactly)")
     if n.convection not in CONVECTIONS:
         raise SceneError("numerics.convection", f"must be one of {CONVECTIONS}, got "
                          f"{n.convection!r}")
@@ -1244,11 +1297,6 @@ def _check_boundary(scene: Scene, geo: Geometry) -> None:
             raise SceneError(_join(key, "kind"), f"{tag!r} is the axis r = 0: it takes "
                              "kind = \"free_slip\" (symmetry)")
         if bc.kind == "velocity_inlet":
-            if scene.two_phase:
-                raise SceneError(_join(key, "kind"), "velocity_inlet is not available in "
-                                 "water/air scenes yet: the air currents at the free surface "
-                                 "grow under the waves an inflow makes (a tank filled through "
-                                 "its wall blew up at t = 0.09 s); one-phase scenes take it")
             if len(bc.value) != geo.gdim:
                 raise SceneError(_join(key, "value"), f"needs {geo.gdim} components (m/s), "
                                  f"got {len(bc.value)}")
@@ -1256,11 +1304,31 @@ def _check_boundary(scene: Scene, geo: Geometry) -> None:
             for i, c in enumerate(bc.value):
                 if isinstance(c, str):
                     evaluate(c, _join(_join(key, "value"), i), pts)
+            _check_inlet_alpha(scene, key, bc, pts)
         if bc.kind == "open_top" and np.ptp(faces, axis=0).min() > 1e-9 * max(geo.hi - geo.lo):
             raise SceneError(_join(key, "kind"), f"open_top needs a plane boundary "
                              f"x[k] = const; {tag!r} is not one (use outlet)")
         if bc.kind == "free_slip" and not bc.gamma > 0:
             raise SceneError(_join(key, "gamma"), f"must be > 0, got {bc.gamma!r}")
+
+
+def _check_inlet_alpha(scene: Scene, key: str, bc: Boundary, pts: dict) -> None:
+    """A water/air inlet says which phase enters; a one-phase one has nothing to say."""
+    k = _join(key, "alpha")
+    if not scene.two_phase:
+        if bc.alpha is not None:
+            raise SceneError(k, "applies to water/air scenes only (the water fraction "
+                             "that enters)")
+        return
+    if bc.alpha is None:
+        raise SceneError(k, "missing: a velocity inlet of a water/air scene needs the water "
+                         "fraction that enters: 1 (water), 0 (air) or an expression of "
+                         "x, y, z, t such as \"y < 0.1\"")
+    a = (evaluate(bc.alpha, k, pts) if isinstance(bc.alpha, str)
+         else np.array([float(bc.alpha)]))
+    if not (np.all(a >= 0.0) and np.all(a <= 1.0)):
+        raise SceneError(k, f"must lie in [0, 1], got {bc.alpha!r} (between {a.min():g} "
+                         f"and {a.max():g})")
 
 
 def _check_box(key: str, box: Box, gdim: int) -> None:

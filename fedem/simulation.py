@@ -131,6 +131,26 @@ def _inlet(value, tag: str):
     return u
 
 
+def inflow_alpha(scene: Scene) -> dict:
+    """{tag: the water fraction entering through the velocity inlet}: a number, or
+    alpha(x (gdim, N), t) -> (N,) of the scene's expression (fedem.vof.advection)."""
+    out = {}
+    for tag, bc in scene.boundary.items():
+        if bc.kind != "velocity_inlet":
+            continue
+        if not isinstance(bc.alpha, str):
+            out[tag] = float(bc.alpha)
+            continue
+
+        def alpha(x, t, expr=bc.alpha, key=f"boundary.{tag}.alpha"):
+            z = np.zeros(x.shape[1])
+            names = {"x": x[0], "y": x[1], "z": x[2] if len(x) > 2 else z, "t": z + float(t)}
+            return evaluate(expr, key, names)
+
+        out[tag] = alpha
+    return out
+
+
 def initial_alpha(scene: Scene, faces) -> np.ndarray:
     """Water fraction per local cell of the scene's phases.initial: the mean of the
     indicator (or of the expression) over sub-sample points of each cell (the 64
@@ -305,7 +325,10 @@ class Flow:
                                                  mu_water=water.mu, mu_air=air.mu),
                                    sharpening=thinc, vof_cfl=n.vof_cfl, penalty=penalty,
                                    reuse_lu=n.reuse_lu, air_cfl=t.air_cfl,
-                                   linear=scene.linear_solver())
+                                   linear=scene.linear_solver(),
+                                   gravity_form=scene.gravity_form(),
+                                   inertia=scene.inertia(),
+                                   alpha_inflow=inflow_alpha(scene))
             self.fluid, self.vof = self.solver.fluid, self.solver.vof
             self.solver.set_initial(initial_alpha(scene, self.vof.faces))
         else:

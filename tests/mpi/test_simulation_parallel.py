@@ -112,3 +112,23 @@ def test_coupled_sphere_two_ranks_follow_the_serial_trajectory(tmp_path):
         i = c1.index(k)
         np.testing.assert_allclose(s2[1:, i], s1[1:, i], rtol=1e-6, err_msg=k)
     assert s1[-1, c1.index("body0_vz")] < -0.01  # it did fall
+
+
+@pytest.mark.mpi
+def test_two_phase_inlet_two_ranks_match_serial(tmp_path):
+    """The water/air velocity inlet (tests/unit/test_two_phase_inlet.py) to t = 0.1 s on
+    2 ranks: the serial steps, water volume (what the inlet let in) and gauges."""
+    from tests.unit.test_two_phase_inlet import inlet_tank
+
+    scene = write(tmp_path, "inlet", inlet_tank(end=0.1))
+    fedem_run(1, scene, tmp_path / "one")
+    fedem_run(2, scene, tmp_path / "two")
+    c1, s1 = timeseries.read(tmp_path / "one" / "series.csv")
+    c2, s2 = timeseries.read(tmp_path / "two" / "series.csv")
+    assert c1 == c2 and len(s1) == len(s2) > 5
+    np.testing.assert_allclose(s2[:, 0], s1[:, 0], rtol=1e-12)
+    vol = c1.index("volume")
+    assert s1[-1, vol] - s1[0, vol] > 1e-3  # 0.02 m^2/s for ~0.1 s
+    np.testing.assert_allclose(s2[:, vol], s1[:, vol], rtol=1e-13)
+    gauges = [i for i, c in enumerate(c1) if c.startswith("eta_")]
+    np.testing.assert_allclose(s2[:, gauges], s1[:, gauges], rtol=0, atol=1e-9)
