@@ -10,13 +10,10 @@ relations' validity ranges, cells, steps and wall time. Target 30 %, our
 choice: the relation is an empirical fit through scattered laboratory data
 (the shipped reference gives no band, so this is not the paper's), and the
 grains of both variants are sub-cell (see the demo). The 2-D relation is for a
-slide as wide as its channel; the 3-D variant's slide (b ~ 0.8 m) enters a
-reservoir 3 m wide, and the wave it makes spreads sideways, so there a_M,sim
-falls below the 2-D a_M: the same target is a looser check. The full level
-runs to its end (266 619 unknowns, 451 steps, ~110 min on 2 ranks; the recorded
-run restarted once, README), but its near field shows no wave above the still
-water's noise yet (error 100 %): its slide is a thin loose sheet (P 0.16) and its
-wave lives in one layer of 6 cm cells.
+slide as wide as its channel: the 3-D variant's site is 1 m wide and its slide
+spans it. The full level runs to its end (74 437 tets, 459 steps, 6 761 s wall on 2
+ranks, README): a_M 8.21 cm against 10.47 cm, error 21.6 %, every parameter inside
+the relations' ranges (P 0.32).
 
 ``python -m benchmarks.landslide [--level quick|full] [--np N]`` appends to
 benchmarks/results/landslide.csv and draws benchmarks/results/landslide[_3d]_gauges.png.

@@ -6,16 +6,17 @@ run down it into still water h = 0.25 m deep and push out an impulse wave
 that 18 gauges along the reservoir (every 0.1 m) record.
 
 3-D full variant (--scene demos/scenes/landslide_3d.toml, `python -m
-benchmarks.landslide --level full`): 196 three-sphere rock clumps (~5 cm)
-over the bank of the gmsh reservoir site (meshes/site_landslide.geo: the
-lofted, warped bank of meshes/site_reservoir.geo, 33-34 degrees about the
-slide's axis, rising to 1.8 m; water at 0.7 m), 10 gauges along the centre
-line. The bank's plane, angle, shoreline and the depth over its toe are
-fitted from the mesh's "bank" triangles about the axis (:func:`bank_3d`), the
+benchmarks.landslide --level full`): 378 three-sphere rock clumps (7.5 x 4.5
+cm) as a compact block launched down the bank of the gmsh reservoir site at
+1.5 m/s (meshes/site_landslide.geo: the lofted, warped bank of
+meshes/site_reservoir.geo, 33-34 degrees about the slide's axis, rising to
+1.8 m; the site 1 m wide, water at 0.7 m), 10 gauges along the centre line.
+The bank's plane, angle, shoreline and the depth over its toe are fitted
+from the mesh's "bank" triangles about the axis (:func:`bank_3d`), the
 slide's width b across it from the grains (M and V_rel are per b, B = b/h),
 and each gauge's amplitude is measured from its own reading at rest (a level
-through tetrahedra reads ~1 cm off). The 2-D relation is for a slide as wide
-as its channel; in the 3 m wide reservoir the wave also spreads sideways.
+through tetrahedra would read ~1 cm off; the site's level lies on facets). The
+2-D relation is for a slide as wide as its channel: this one spans the site.
 
 Reference: Heller & Hager (2010; VAW-Mitteilung 211, demos/reference/
 heller_hager_2010_impulse_waves.csv), the 2-D near-field maximum wave
