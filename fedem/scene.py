@@ -1207,30 +1207,23 @@ def _check_settings(scene: Scene, geo: Geometry) -> None:
     if n.reuse_lu and not scene.two_phase:
         raise SceneError("numerics.reuse_lu", "applies to water/air scenes only (the "
                          "monolithic solver); set numerics.petsc for one phase")
-    if n.linear_solver not in LINEAR_SOLVERS:
-        raise SceneError("numerics.linear_solver", f"must be one of {LINEAR_SOLVERS}, got "
-                         f"{n.linear_solver!r}")
-    if n.linear_solver != "auto" and not scene.two_phase:
-        raise SceneError("numerics.linear_solver", "applies to water/air scenes only (the "
-                         "monolithic solver); set numerics.petsc for one phase")
-    if n.inertia not in INERTIAS:
-        raise SceneError("numerics.inertia", f"must be one of {INERTIAS}, got {n.inertia!r}")
-    if n.inertia != "auto" and not scene.two_phase:
-        raise SceneError("numerics.inertia", "applies to water/air scenes only (one phase "
-                         "runs IPCS with BDF2)")
-    if n.gravity_form not in GRAVITY_FORMS:
-        raise SceneError("numerics.gravity_form", f"must be one of {GRAVITY_FORMS}, got "
-                         f"{n.gravity_form!r}")
-    if n.gravity_form != "auto" and not scene.two_phase:
-        raise SceneError("numerics.gravity_form", "applies to water/air scenes only (one "
-                         "phase takes rho g, balanced by the pressure exactly)")
-    if n.convection not in CONVECTIONS:
-        raise SceneError("numerics.convection", f"must be one of {CONVECTIONS}, got "
-                         f"{n.convection!r}")
-    if n.convection != "auto" and (scene.two_phase or not scene.phases.fluid):
-        raise SceneError("numerics.convection", "applies to one-phase scenes only (IPCS); "
-                         "water/air runs on the monolithic solver's own skew form, a dry "
-                         "scene has no flow")
+    # the keys with a fixed set of choices: (key, choices, whether a choice other than
+    # auto means anything in this scene, the scenes where it does)
+    one_phase = not scene.two_phase and scene.phases.fluid
+    for key, values, applies, only in (
+            ("linear_solver", LINEAR_SOLVERS, scene.two_phase, "water/air scenes only (the "
+             "monolithic solver); set numerics.petsc for one phase"),
+            ("inertia", INERTIAS, scene.two_phase, "water/air scenes only (one phase runs "
+             "IPCS with BDF2)"),
+            ("gravity_form", GRAVITY_FORMS, scene.two_phase, "water/air scenes only (one "
+             "phase takes rho g, balanced by the pressure exactly)"),
+            ("convection", CONVECTIONS, one_phase, "one-phase scenes only (IPCS); water/air "
+             "runs on the monolithic solver's own skew form, a dry scene has no flow")):
+        v = getattr(n, key)
+        if v not in values:
+            raise SceneError(f"numerics.{key}", f"must be one of {values}, got {v!r}")
+        if v != "auto" and not applies:
+            raise SceneError(f"numerics.{key}", f"applies to {only}")
     if n.linear_solver == "block" and n.reuse_lu:
         raise SceneError("numerics.linear_solver", "'block' keeps no LU: set "
                          "numerics.reuse_lu = 0 or linear_solver = 'lu'")
