@@ -378,6 +378,11 @@ class Scene:
         """True when the scene has a free surface (an initial water region)."""
         return self.phases.initial is not None
 
+    @property
+    def has_inlet(self) -> bool:
+        """True when a boundary is a velocity inlet."""
+        return any(b.kind == "velocity_inlet" for b in self.boundary.values())
+
     def mesh_file(self) -> Path:
         """The domain's .geo/.msh path, resolved against `base`."""
         return (Path(self.base) / self.domain.file).resolve()
@@ -485,8 +490,7 @@ class Scene:
         c = self.numerics.convection
         if c != "auto":
             return c
-        inlet = any(b.kind == "velocity_inlet" for b in self.boundary.values())
-        return "advective" if inlet else "skew"
+        return "advective" if self.has_inlet else "skew"
 
     def gravity_form(self) -> str:
         """The gravity of a water/air run: numerics.gravity_form, "auto" resolved:
@@ -498,8 +502,7 @@ class Scene:
         g = self.numerics.gravity_form
         if g != "auto":
             return g
-        inlet = any(b.kind == "velocity_inlet" for b in self.boundary.values())
-        return "interface" if inlet else "volume"
+        return "interface" if self.has_inlet else "volume"
 
     def inertia(self) -> str:
         """The inertia of a water/air run: numerics.inertia, "auto" resolved: "energy"
@@ -510,8 +513,7 @@ class Scene:
         i = self.numerics.inertia
         if i != "auto":
             return i
-        inlet = any(b.kind == "velocity_inlet" for b in self.boundary.values())
-        return "energy" if self.bodies or inlet else "bdf2"
+        return "energy" if self.bodies or self.has_inlet else "bdf2"
 
     def model(self) -> str:
         """One line: what a run of this scene builds (dimension, phases, DEM,
@@ -560,9 +562,8 @@ class Scene:
             return "the water fills the domain: drop phases.initial for one phase without VOF"
         if self.domain.mode != "3d":
             return ""
-        inlets = any(b.kind == "velocity_inlet" for b in self.boundary.values())
         flat = init is None or isinstance(init, Level)
-        if self.bodies and flat and not inlets and self.phases.fluid:
+        if self.bodies and flat and not self.has_inlet and self.phases.fluid:
             cs = self.clumps()[0]
             xs = cs.sphere_positions()
             horiz = np.concatenate([xs[:, :2], cs.x[:, :2]])
@@ -573,7 +574,7 @@ class Scene:
                 return (f"every body and the flow lie on the vertical axis through "
                         f"({x0:g}, {y0:g}): mode = \"axisymmetric\" (2-D r-z) would run it "
                         "far cheaper if the walls can be made round about that axis")
-        if not self.bodies and not inlets and (flat or (isinstance(init, Box) and (
+        if not self.bodies and not self.has_inlet and (flat or (isinstance(init, Box) and (
                 init.lo[1] <= geo.lo[1] and init.hi[1] >= geo.hi[1]))) \
                 and self.domain.builder in ("tank", "flume"):
             return ("nothing varies along y (no bodies, no inflow, water uniform across): "

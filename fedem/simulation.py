@@ -117,6 +117,13 @@ def conditions(scene: Scene, domain) -> list:
     return out
 
 
+def _point_names(x, t: float) -> dict:
+    """The names of a scene expression (fedem.scene.evaluate) at points x (2 or 3, N)
+    and time t (s): x, y, z (0 for planar points) and t, arrays of N."""
+    z = x[2] if len(x) > 2 else np.zeros(x.shape[1])
+    return {"x": x[0], "y": x[1], "z": z, "t": np.full(x.shape[1], float(t))}
+
+
 def _inlet(value, tag: str):
     """A constant tuple, or value(x (3, N), t) -> (gdim, N) of expression strings."""
     if not any(isinstance(c, str) for c in value):
@@ -124,7 +131,7 @@ def _inlet(value, tag: str):
     key = f"boundary.{tag}.value"
 
     def u(x, t):
-        names = {"x": x[0], "y": x[1], "z": x[2], "t": np.full(x.shape[1], float(t))}
+        names = _point_names(x, t)
         return np.stack([evaluate(c, key, names) if isinstance(c, str)
                          else np.full(x.shape[1], float(c)) for c in value])
 
@@ -143,9 +150,7 @@ def inflow_alpha(scene: Scene) -> dict:
             continue
 
         def alpha(x, t, expr=bc.alpha, key=f"boundary.{tag}.alpha"):
-            z = np.zeros(x.shape[1])
-            names = {"x": x[0], "y": x[1], "z": x[2] if len(x) > 2 else z, "t": z + float(t)}
-            return evaluate(expr, key, names)
+            return evaluate(expr, key, _point_names(x, t))
 
         out[tag] = alpha
     return out

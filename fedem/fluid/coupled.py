@@ -64,10 +64,10 @@ iterations), then, up to LU_FALLBACK_MAX unknowns, with an LU; above, the
 step fails (SolverDivergedError: the run stops with its last checkpoint).
 
 Boundary conditions: NoSlip, FreeSlip on axis-aligned planes (normal
-component fixed), VelocityInlet (its value at t^n+1 each step; from Python:
-scenes with water and air refuse inlets, one-phase scenes run on IPCS), Outlet
-and OpenTop as the natural traction sigma n = -p_bc n (so an open top is at
-ambient pressure, for inflow and outflow alike). Backflow: with v = u the convection term leaves
+component fixed), VelocityInlet (its value at t^n+1 each step; water/air
+scenes with an inlet, fedem.scene), Outlet and OpenTop as the natural traction
+sigma n = -p_bc n (so an open top is at ambient pressure, for inflow and
+outflow alike). Backflow: with v = u the convection term leaves
 (rho/2) (u.n) |u|^2 on open boundaries, an energy source where air flows
 in (u.n < 0); unchecked it grew an air velocity at the open top of the
 obstacle dam break by a fixed factor per step however small dt (t = 0.41 s).
