@@ -12,7 +12,12 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-TIGHT = {k: {"ksp_rtol": 1e-12, "ksp_atol": 1e-15} for k in ("momentum", "pressure", "correction")}
+# Solver tolerances far below the discretisation errors the tests measure. The
+# pressure's 1e-11: on a pure-Neumann pressure, CG on BoomerAMG reaches round-off near
+# 1e-13 of the first residual and may then report a spurious indefinite
+# preconditioner (seen on the Taylor-Green vortex at dt = 0.025, step 14)
+TIGHT = {k: {"ksp_rtol": 1e-12, "ksp_atol": 1e-15} for k in ("momentum", "correction")}
+TIGHT["pressure"] = {"ksp_rtol": 1e-11, "ksp_atol": 1e-15}
 
 
 def box_markers(lengths):
