@@ -16,8 +16,18 @@ from dolfinx import io as dio
 from dolfinx import mesh as dmesh
 from dolfinx.fem import petsc as fem_petsc  # noqa: F401  (re-exported for callers)
 from dolfinx.io import gmshio
+from petsc4py import PETSc
 
 NEW_API = hasattr(fem, "functionspace")  # 0.9 and later
+
+# PETSc >= 3.20 (Debian 13) computes the multiple dot products and updates of GMRES
+# with BLAS gemv, whose rounding depends on where the vectors lie in memory: the
+# same solve gave answers 1e-18 apart from one run to the next in one process, and
+# restarts were not bit for bit. The plain loops are deterministic. (Read when a
+# vector is created, so set before any is.)
+if PETSc.Sys.getVersion() >= (3, 20, 0):
+    PETSc.Options()["vec_mdot_use_gemv"] = 0
+    PETSc.Options()["vec_maxpy_use_gemv"] = 0
 
 # FFCx's JIT leaves the root logger at INFO, which prints every C compile line.
 if logging.getLogger().level <= logging.INFO:
