@@ -40,7 +40,10 @@ def test_free_slip_axis_aligned_gives_plug_flow():
              fluid.FreeSlip(tag="bottom"), fluid.FreeSlip(tag="top")]
     s = run(dom, conds, steps=10, u0=lambda x: np.vstack([U + 0 * x[0], 0 * x[0]]))
     assert max_err(s.V, lambda x: np.vstack([U + 0 * x[0], 0 * x[0]]), s.u) < 1e-10
-    assert max_err(s.Q, lambda x: 0 * x[0], s.p) < 1e-8
+    # p = 0 up to the solvers: the predictor's rtol (1e-12) leaves div u* ~ 1e-12 U / h,
+    # which the pressure step turns into rho a0 / dt L^2 div u* ~ 5e-7 Pa at most
+    # (measured 3e-9 Pa on DOLFINx 0.5, 1.8e-8 on 0.9; the dynamic pressure is 40 Pa)
+    assert max_err(s.Q, lambda x: 0 * x[0], s.p) < 1e-7
 
 
 def tilted_channel(angle_deg, L=1.0, W=0.3, h=0.06):
