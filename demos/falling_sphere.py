@@ -28,7 +28,8 @@ at a time (fedem.coupling.resolved). The mesh is graded: h = d / N within
 symmetry planes, the coupling completing the quarter's force by its mirror
 images; fine cells only within 0.65 d of the axis. Measured at 8 cells per d
 (36 053 tets, 347 steps, 1735 s wall on shared cores): 0.05952 m/s, -5.2 %
-(axisymmetric at 8: -4.3 %).
+(axisymmetric at 8: -4.3 %); at 12 (115 329 tets, 630 steps, 2 935 s on 2 ranks):
+0.06160 m/s, -1.9 % (axisymmetric at 12: -1.3 %).
 Run: python demos/falling_sphere.py --level quick|full [--case seed|stokes] [--cells N]
 [--dim 2|3]; it draws v(t) and z(t) to benchmarks/results/falling_sphere_CASE[_3d]_N.png.
 A 3-D run longer than a session: python -m benchmarks.falling_sphere --dim 3 --level c12
