@@ -24,10 +24,12 @@ NEW_API = hasattr(fem, "functionspace")  # 0.9 and later
 # with BLAS gemv, whose rounding depends on where the vectors lie in memory: the
 # same solve gave answers 1e-18 apart from one run to the next in one process, and
 # restarts were not bit for bit. The plain loops are deterministic. (Read when a
-# vector is created, so set before any is.)
+# vector is created, so set before any is; read once here so that a run creating no
+# vector does not end with PETSc's "options you set that were not used" on stdout.)
 if PETSc.Sys.getVersion() >= (3, 20, 0):
-    PETSc.Options()["vec_mdot_use_gemv"] = 0
-    PETSc.Options()["vec_maxpy_use_gemv"] = 0
+    for _name in ("vec_mdot_use_gemv", "vec_maxpy_use_gemv"):
+        PETSc.Options()[_name] = 0
+        PETSc.Options().getBool(_name)
 
 # FFCx's JIT leaves the root logger at INFO, which prints every C compile line.
 if logging.getLogger().level <= logging.INFO:
