@@ -16,8 +16,10 @@ setup:
 demo: setup
 	$(MPIRUN) $(PY) demos/landslide.py
 
+# two pytest workers, one per core (a 2-rank test shares them); a file's tests stay
+# on one worker, so that a module's fixture (a table of runs) is computed once
 test: setup
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q -n 2 --dist loadfile tests
 
 lint: setup
 	.venv/bin/ruff check fedem tests demos benchmarks

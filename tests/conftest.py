@@ -37,8 +37,10 @@ def box_markers(lengths):
 
 def mpirun(script, args=(), n: int = 2, timeout: int = 1200) -> subprocess.CompletedProcess:
     """Run `python script args` on n ranks from the repository root; fail with its output."""
-    cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-n", str(n), sys.executable,
-           str(script), *map(str, args)]
+    # unbound: OpenMPI pins up to 2 ranks to cores, and with the suite's other worker
+    # (make test: pytest -n 2) on one of them a pinned rank could not move to a free one
+    cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "--bind-to", "none", "-n",
+           str(n), sys.executable, str(script), *map(str, args)]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env,
                          cwd=ROOT, stdin=subprocess.DEVNULL)

@@ -107,9 +107,12 @@ def test_dam_break_quick(tmp_path):
     assert (tmp_path / "dam_break_quick.png").stat().st_size > 10_000
 
 
-def test_dam_break_obstacle_quick():
-    """OpenFOAM's damBreak (obstacle on the floor) at the quick level (~2400 cells),
-    the conditions of demos/dam_break.py (OBSTACLE_WALLS, OBSTACLE_TOP, OBSTACLE_SCHEME).
+def test_dam_break_obstacle_half():
+    """OpenFOAM's damBreak (obstacle on the floor) at the half level (646 cells; the
+    benchmark's quick level, the tutorial's ~2400 cells, took 3.5-7 min of the suite
+    and is a benchmark row), the conditions of demos/dam_break.py (OBSTACLE_WALLS,
+    OBSTACLE_TOP, OBSTACLE_SCHEME). Measured: front errors 5.8, 4.8, -3.2 % at T =
+    0.84, 1.19, 1.43; arrival T 1.75 against 1.61; drift at arrival 6e-15.
 
     Physics: water volume to 1e-12 (drift when the front reaches the obstacle; at the
     end the balance with the open top's outflow: splashes leave the tank), alpha within
@@ -124,7 +127,7 @@ def test_dam_break_obstacle_quick():
     sys.path.insert(0, str(ROOT / "demos"))
     import dam_break as case
 
-    res = case.run_obstacle("quick", progress=False)
+    res = case.run_obstacle("half", progress=False)
     mm = case.obstacle_front(res)
     print({k: res[k] for k in ("cells", "steps", "wall_s", "volume_drift", "drift_arrival",
                                "balance", "outflow", "t_arrival",
