@@ -17,9 +17,10 @@ demo: setup
 	$(MPIRUN) $(PY) demos/landslide.py
 
 # two pytest workers, one per core (a 2-rank test shares them); a file's tests stay
-# on one worker, so that a module's fixture (a table of runs) is computed once
+# on one worker, so that a module's fixture (a table of runs) is computed once; the
+# long validation files first, so that the short unit files fill the end evenly
 test: setup
-	$(PY) -m pytest -q -n 2 --dist loadfile tests
+	$(PY) -m pytest -q -n 2 --dist loadfile tests/validation tests/mpi tests/unit
 
 lint: setup
 	.venv/bin/ruff check fedem tests demos benchmarks
