@@ -277,7 +277,7 @@ def set_dem_state(dem, arrays: dict) -> None:
     Arrays of the same shape are copied in place: numba compiled the kernels
     for each argument's memory layout (a strided view is another type than a
     contiguous copy, and a new type means minutes of compiling). The per-pair
-    force views into ``_p_buf`` that DEM._rebuild slices are sliced again."""
+    result rows ``_p_out`` of ``_p_buf`` that DEM._rebuild slices are sliced again."""
     for key, v in arrays.items():
         owner, _, k = key.partition(".")
         if k.startswith("clock.") or owner not in ("dem", "clumps"):
@@ -289,9 +289,7 @@ def set_dem_state(dem, arrays: dict) -> None:
             cur[...] = v
         else:
             setattr(obj, k, v.copy())
-    npair = len(dem._pair_i)
-    dem._p_f, dem._p_ti = dem._p_buf[:npair, 0:3], dem._p_buf[:npair, 3:6]
-    dem._p_tj, dem._p_en = dem._p_buf[:npair, 6:9], dem._p_buf[:npair, 9]
+    dem._p_out = dem._p_buf[:len(dem._pair_i)]
     _set_scalars(dem, DEM_SCALARS, "dem.clock", arrays, ints=("n_steps", "n_rebuilds"))
 
 

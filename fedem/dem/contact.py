@@ -333,7 +333,7 @@ def pair_contact(k, pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v
 
 @pnjit
 def pair_forces(pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v, omega, mass,
-                c_mat, E_star, G_star, beta, mu, mu_r, dt, p_f, p_ti, p_tj, p_en):
+                c_mat, E_star, G_star, beta, mu, mu_r, dt, p_out):
     """Sphere-sphere contacts of a pair list (spheres of different clumps),
     each pair on its own (threaded, no shared writes).
 
@@ -342,9 +342,9 @@ def pair_forces(pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v, om
     s_pos (ns, 3) m world sphere centres, s_rad (ns,) m, s_clump (ns,);
     clump x, v, omega (nc, 3), mass (nc,) kg, c_mat (nc,) material ids;
     E_star, G_star, beta, mu, mu_r (nm, nm) pair tables; dt s. Out, per touching
-    pair k: p_f[k] (3,) N the force on clump i, p_ti[k], p_tj[k] (3,) N m its
-    moments about the centres of clumps i and j plus the rolling torque on i
-    (clump j feels -p_f[k] and -p_tj[k]), p_en[k] J the elastic energy
+    pair k, the row p_out[k] (10,): [0:3] N the force on clump i, [3:6] and
+    [6:9] N m its moments about the centres of clumps i and j plus the rolling
+    torque on i (clump j feels -[0:3] and -[6:9]), [9] J the elastic energy
     (rows of separated pairs are left as they were: the gather skips them). Returns (contacts, new
     contacts). m* and R* are the reduced clump masses and sphere radii; the
     contact point is the middle of the overlap, p = x_j + (r_j - delta/2) n.
@@ -361,26 +361,26 @@ def pair_forces(pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v, om
         n_contact += 1
         if state == 2:
             n_new += 1
-        p_f[k, 0] = f0
-        p_f[k, 1] = f1
-        p_f[k, 2] = f2
-        p_ti[k, 0] = ti0
-        p_ti[k, 1] = ti1
-        p_ti[k, 2] = ti2
-        p_tj[k, 0] = tj0
-        p_tj[k, 1] = tj1
-        p_tj[k, 2] = tj2
-        p_en[k] = en
+        p_out[k, 0] = f0
+        p_out[k, 1] = f1
+        p_out[k, 2] = f2
+        p_out[k, 3] = ti0
+        p_out[k, 4] = ti1
+        p_out[k, 5] = ti2
+        p_out[k, 6] = tj0
+        p_out[k, 7] = tj1
+        p_out[k, 8] = tj2
+        p_out[k, 9] = en
     return n_contact, n_new
 
 
 @njit
 def pair_forces_serial(pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v, omega,
-                       mass, c_mat, E_star, G_star, beta, mu, mu_r, dt, p_en, force, torque):
+                       mass, c_mat, E_star, G_star, beta, mu, mu_r, dt, p_out, force, torque):
     """:func:`pair_forces` in one serial loop that adds each force to its
     two clumps at once: force, torque (nc, 3) N, N m are overwritten with
     the pair forces, in pair order, the order of the threaded gather (so
-    the bits are the same); p_en[k] J as there. Returns (contacts, new)."""
+    the bits are the same); p_out[k, 9] J as there (the rest unused). Returns (contacts, new)."""
     force[:] = 0.0
     torque[:] = 0.0
     n_contact = 0
@@ -408,5 +408,5 @@ def pair_forces_serial(pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x
         torque[cj, 0] -= tj0
         torque[cj, 1] -= tj1
         torque[cj, 2] -= tj2
-        p_en[k] = en
+        p_out[k, 9] = en
     return n_contact, n_new

@@ -222,8 +222,7 @@ def kick_drift_place(v, omega, x, q, mass, inertia, force, torque, f_ext, t_ext,
 
 
 @pnjit
-def gather(first, cp_start, cp_entry, p_touch, p_f, p_ti, p_tj, w_count, w_f, w_t,
-           force, torque):
+def gather(first, cp_start, cp_entry, p_touch, p_out, w_count, w_f, w_t, force, torque):
     """Contact force and torque of every clump (nc, 3), N and N m (overwritten),
     from the per-pair and per-wall-slot results, added in the order of a
     serial loop over pairs, then over spheres and their wall slots."""
@@ -236,21 +235,21 @@ def gather(first, cp_start, cp_entry, p_touch, p_f, p_ti, p_tj, w_count, w_f, w_
             if ke >= 0:
                 k = np.uint64(ke)
                 if p_touch[k]:
-                    f0 += p_f[k, 0]
-                    f1 += p_f[k, 1]
-                    f2 += p_f[k, 2]
-                    t0 += p_ti[k, 0]
-                    t1 += p_ti[k, 1]
-                    t2 += p_ti[k, 2]
+                    f0 += p_out[k, 0]
+                    f1 += p_out[k, 1]
+                    f2 += p_out[k, 2]
+                    t0 += p_out[k, 3]
+                    t1 += p_out[k, 4]
+                    t2 += p_out[k, 5]
             else:
                 k = np.uint64(-ke - 1)
                 if p_touch[k]:
-                    f0 -= p_f[k, 0]
-                    f1 -= p_f[k, 1]
-                    f2 -= p_f[k, 2]
-                    t0 -= p_tj[k, 0]
-                    t1 -= p_tj[k, 1]
-                    t2 -= p_tj[k, 2]
+                    f0 -= p_out[k, 0]
+                    f1 -= p_out[k, 1]
+                    f2 -= p_out[k, 2]
+                    t0 -= p_out[k, 6]
+                    t1 -= p_out[k, 7]
+                    t2 -= p_out[k, 8]
         for ss in range(first[c], first[c + 1]):
             s = np.uint64(ss)
             for m in range(w_count[s]):
@@ -287,7 +286,7 @@ def wall_scatter(s_clump, w_count, w_f, w_t, force, torque):
 
 @njit
 def contact_forces(x, v, omega, mass, c_mat, first, s_pos, s_rad, s_clump,
-                   pair_i, pair_j, p_shear, p_touch, p_f, p_ti, p_tj, p_en, cp_start, cp_entry,
+                   pair_i, pair_j, p_shear, p_touch, p_out, cp_start, cp_entry,
                    vert, faces, plane, f_mat, f_grp, g_kin, wc_start, wc_face, w_count, w_key,
                    w_n, w_shear, w_f, w_t, w_en, E_star, G_star, beta, mu, mu_r, dt, force,
                    torque, stats, serial):
@@ -307,11 +306,11 @@ def contact_forces(x, v, omega, mass, c_mat, first, s_pos, s_rad, s_clump,
     if serial:
         n_p, new_p = pair_forces_serial(pair_i, pair_j, p_shear, p_touch, s_pos, s_rad,
                                         s_clump, x, v, omega, mass, c_mat, E_star, G_star,
-                                        beta, mu, mu_r, dt, p_en, force, torque)
+                                        beta, mu, mu_r, dt, p_out, force, torque)
     else:
         n_p, new_p = pair_forces(pair_i, pair_j, p_shear, p_touch, s_pos, s_rad, s_clump, x,
                                  v, omega, mass, c_mat, E_star, G_star, beta, mu, mu_r, dt,
-                                 p_f, p_ti, p_tj, p_en)
+                                 p_out)
     n_w, new_w, over = wall_forces(s_pos, s_rad, s_clump, x, v, omega, mass, c_mat, vert,
                                    faces, plane, f_mat, f_grp, g_kin, wc_start, wc_face,
                                    w_count, w_key, w_n, w_shear, E_star, G_star, beta, mu, mu_r,
@@ -319,8 +318,7 @@ def contact_forces(x, v, omega, mass, c_mat, first, s_pos, s_rad, s_clump,
     if serial:
         wall_scatter(s_clump, w_count, w_f, w_t, force, torque)
     else:
-        gather(first, cp_start, cp_entry, p_touch, p_f, p_ti, p_tj, w_count, w_f, w_t, force,
-               torque)
+        gather(first, cp_start, cp_entry, p_touch, p_out, w_count, w_f, w_t, force, torque)
     stats[0] = n_p
     stats[1] = n_w
     stats[3] += new_p + new_w
@@ -328,12 +326,12 @@ def contact_forces(x, v, omega, mass, c_mat, first, s_pos, s_rad, s_clump,
 
 
 @njit
-def elastic_energy(p_touch, p_en, w_count, w_en):
+def elastic_energy(p_touch, p_out, w_count, w_en):
     """Elastic normal energy of all contacts, J (pairs in order, then walls)."""
     e_p = 0.0
     for k in range(p_touch.shape[0]):
         if p_touch[k]:
-            e_p += p_en[k]
+            e_p += p_out[k, 9]
     e_w = 0.0
     for s in range(w_count.shape[0]):
         for m in range(w_count[s]):
@@ -345,7 +343,7 @@ def elastic_energy(p_touch, p_en, w_count, w_en):
 def advance(n_steps, resume, dt, gravity, planar, half_skin,
             x, q, v, omega, mass, inertia, c_mat, first, f_ext, t_ext, force, torque,
             s_off, s_rad, s_clump, s_pos, s_pos0, disp2,
-            pair_i, pair_j, p_shear, p_touch, p_f, p_ti, p_tj, p_en, cp_start, cp_entry,
+            pair_i, pair_j, p_shear, p_touch, p_out, cp_start, cp_entry,
             vert, faces, plane, f_mat, wc_start, wc_face, w_count, w_key, w_n, w_shear,
             w_f, w_t, w_en, E_star, G_star, beta, mu, mu_r, stats, serial,
             f_grp, g_kin, m_d, m_q, m_kin, centre0, vert_ref, v_grp, m_faces, vert0):
@@ -382,7 +380,7 @@ def advance(n_steps, resume, dt, gravity, planar, half_skin,
             if d2 > h2:
                 return k
         contact_forces(x, v, omega, mass, c_mat, first, s_pos, s_rad, s_clump, pair_i, pair_j,
-                       p_shear, p_touch, p_f, p_ti, p_tj, p_en, cp_start, cp_entry, vert, faces,
+                       p_shear, p_touch, p_out, cp_start, cp_entry, vert, faces,
                        plane, f_mat, f_grp, g_kin, wc_start, wc_face, w_count, w_key, w_n,
                        w_shear, w_f, w_t, w_en, E_star, G_star, beta, mu, mu_r, dt, force,
                        torque, stats, serial)

@@ -213,10 +213,7 @@ class DEM:
         npair = len(pi)
         if len(self._p_buf) < npair:  # per pair: force on i, moments on i and j, energy
             self._p_buf = np.empty((npair + npair // 2 + 16, 10))
-        self._p_f = self._p_buf[:npair, 0:3]
-        self._p_ti = self._p_buf[:npair, 3:6]
-        self._p_tj = self._p_buf[:npair, 6:9]
-        self._p_en = self._p_buf[:npair, 9]
+        self._p_out = self._p_buf[:npair]  # rows of a C array: one numba signature
         self._cp_start, self._cp_entry = search.clump_pairs(pi, pj, c.clump, c.n_clumps)
         self._s_pos0[:] = s_pos
         self._vert0[:] = self.vertices
@@ -226,13 +223,12 @@ class DEM:
         c, T = self.clumps, self.table
         integrate.contact_forces(
             c.x, c.v, c.omega, c.mass, c.material, c.first, self._s_pos, c.radius, c.clump,
-            self._pair_i, self._pair_j, self._shear, self._touch, self._p_f, self._p_ti,
-            self._p_tj, self._p_en, self._cp_start, self._cp_entry, self.vertices, self.faces,
-            self._planes, self.wall_material, self._f_grp, self._g_kin, self._wc_start,
-            self._wc_face, self._w_count, self._w_key, self._w_n, self._w_shear, self._w_f,
-            self._w_t, self._w_en, T.E_star, T.G_star, T.beta, T.mu, T.mu_r, dt_spring,
-            self.contact_force, self.contact_torque, self._stats,
-            numba.get_num_threads() == 1)
+            self._pair_i, self._pair_j, self._shear, self._touch, self._p_out, self._cp_start,
+            self._cp_entry, self.vertices, self.faces, self._planes, self.wall_material,
+            self._f_grp, self._g_kin, self._wc_start, self._wc_face, self._w_count, self._w_key,
+            self._w_n, self._w_shear, self._w_f, self._w_t, self._w_en, T.E_star, T.G_star,
+            T.beta, T.mu, T.mu_r, dt_spring, self.contact_force, self.contact_torque,
+            self._stats, numba.get_num_threads() == 1)
         self._check_overflow()
 
     def _check_overflow(self):
@@ -325,13 +321,13 @@ class DEM:
                 c.x, c.q, c.v, c.omega, c.mass, c.inertia, c.material, c.first,
                 self.force_ext, self.torque_ext, self.contact_force, self.contact_torque,
                 c.offset, c.radius, c.clump, self._s_pos, self._s_pos0, self._disp2,
-                self._pair_i, self._pair_j, self._shear, self._touch, self._p_f, self._p_ti,
-                self._p_tj, self._p_en, self._cp_start, self._cp_entry,
-                self.vertices, self.faces, self._planes, self.wall_material, self._wc_start,
-                self._wc_face, self._w_count, self._w_key, self._w_n, self._w_shear, self._w_f,
-                self._w_t, self._w_en, T.E_star, T.G_star, T.beta, T.mu, T.mu_r, self._stats,
-                serial, self._f_grp, self._g_kin, m_d[done:] if moving else m_d,
-                m_q[done:] if moving else m_q, m_kin[done:] if moving else m_kin,
+                self._pair_i, self._pair_j, self._shear, self._touch, self._p_out, self._cp_start,
+                self._cp_entry, self.vertices, self.faces, self._planes, self.wall_material,
+                self._wc_start, self._wc_face, self._w_count, self._w_key, self._w_n,
+                self._w_shear, self._w_f, self._w_t, self._w_en, T.E_star, T.G_star, T.beta,
+                T.mu, T.mu_r, self._stats, serial, self._f_grp, self._g_kin,
+                m_d[done:] if moving else m_d, m_q[done:] if moving else m_q,
+                m_kin[done:] if moving else m_kin,
                 self._centre0, self._vert_ref, self._v_grp, self._m_faces, self._vert0)
             self._check_overflow()
             done += k
@@ -357,7 +353,7 @@ class DEM:
         c = self.clumps
         kt, kr = c.kinetic_energy()
         pot = -float(np.sum(c.mass * (c.x @ self.gravity)))
-        el = float(integrate.elastic_energy(self._touch, self._p_en, self._w_count, self._w_en))
+        el = float(integrate.elastic_energy(self._touch, self._p_out, self._w_count, self._w_en))
         return {"translational": kt, "rotational": kr, "gravity": pot, "elastic": el,
                 "total": kt + kr + pot + el}
 

@@ -111,8 +111,7 @@ def fedem(*args, **kw):
 #: not state: the wall-clock counter, and the DEM's per-pair force scratch (written
 #: for every touching pair in each force evaluation before it is read; np.empty
 #: rows otherwise, and unused by the one-thread path)
-NOT_STATE = ("vof.counters.wall_s", "dem._p_buf", "dem._p_f", "dem._p_ti", "dem._p_tj",
-             "dem._p_en")
+NOT_STATE = ("vof.counters.wall_s", "dem._p_buf", "dem._p_out")
 
 
 def assert_same_checkpoints(a, b, skip=NOT_STATE, rtol=0.0):
