@@ -55,13 +55,6 @@ def njit(fn):
     return _compile(fn, FLAGS)
 
 
-def inline(fn):
-    """Serial kernel inlined into its callers at numba-IR level: small per-item
-    functions of the hot loops, whose call overhead (every array argument
-    passed field by field) would otherwise rival their work."""
-    return _compile(fn, {**FLAGS, "inline": "always"})
-
-
 def pnjit(fn):
     """Threaded kernel (numba.prange): only for loops whose iterations write
     disjoint outputs, so the result does not depend on the thread count."""

@@ -51,7 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import inline, njit, pnjit, prange
+from ._jit import njit, pnjit, prange
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
 #: relative margin on |d|^2 > (r_i + r_j)^2 that skips the square root, far above round-off
@@ -261,76 +261,6 @@ def contact_force(p, n, delta, w, s, R_star, m_star, E_star, G_star, beta, mu, d
             r0 * f1 - r1 * f0 + tr2, s0, s1, s2, en, tr0, tr1, tr2)
 
 
-@inline
-def pair_contact(k, pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v, omega, mass,
-                 c_mat, E_star, G_star, beta, mu, mu_r, dt):
-    """Contact of pair k of a pair list (see :func:`pair_forces`); updates its
-    spring shear[k] and flag touching[k]. Returns (state, f0, f1, f2, ti0,
-    ti1, ti2, tj0, tj1, tj2, energy): state 0 apart, 1 touching, 2 touching
-    for the first time; f N on the clump of sphere i, ti, tj N m its moments
-    about the centres of the clumps of i and j; energy J."""
-    i = np.uint64(pair_i[k])  # unsigned: no negative-index wrap on every access
-    j = np.uint64(pair_j[k])
-    d0 = s_pos[i, 0] - s_pos[j, 0]
-    d1 = s_pos[i, 1] - s_pos[j, 1]
-    d2 = s_pos[i, 2] - s_pos[j, 2]
-    dd = d0 * d0 + d1 * d1 + d2 * d2
-    rr = s_rad[i] + s_rad[j]
-    # apart by far more than round-off: no sqrt (and a spring is zero
-    # whenever its pair is not touching, so nothing to reset)
-    apart = dd > rr * rr * (1.0 + _APART_MARGIN)
-    dist = 0.0
-    delta = 0.0
-    if not apart:
-        dist = math.sqrt(dd)
-        delta = rr - dist
-        apart = delta <= 0.0 or dist == 0.0
-    if apart:
-        if touching[k] != 0:
-            shear[k, 0] = 0.0
-            shear[k, 1] = 0.0
-            shear[k, 2] = 0.0
-            touching[k] = 0
-        return 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    state = 1
-    if touching[k] == 0:
-        state = 2
-        touching[k] = 1
-    inv = 1.0 / dist
-    n0 = d0 * inv
-    n1 = d1 * inv
-    n2 = d2 * inv
-    a = s_rad[j] - 0.5 * delta
-    ci = np.uint64(s_clump[i])
-    cj = np.uint64(s_clump[j])
-    p0 = s_pos[j, 0] + a * n0
-    p1 = s_pos[j, 1] + a * n1
-    p2 = s_pos[j, 2] + a * n2
-    rj0 = p0 - x[cj, 0]
-    rj1 = p1 - x[cj, 1]
-    rj2 = p2 - x[cj, 2]
-    w0 = v[cj, 0] + omega[cj, 1] * rj2 - omega[cj, 2] * rj1
-    w1 = v[cj, 1] + omega[cj, 2] * rj0 - omega[cj, 0] * rj2
-    w2 = v[cj, 2] + omega[cj, 0] * rj1 - omega[cj, 1] * rj0
-    mi = np.uint64(c_mat[ci])
-    mj = np.uint64(c_mat[cj])
-    R_star = s_rad[i] * s_rad[j] / (s_rad[i] + s_rad[j])
-    m_star = mass[ci] * mass[cj] / (mass[ci] + mass[cj])
-    f0, f1, f2, t0, t1, t2, s0, s1, s2, en, tr0, tr1, tr2 = contact_force(
-        (p0, p1, p2), (n0, n1, n2), delta, (w0, w1, w2), (shear[k, 0], shear[k, 1],
-                                                          shear[k, 2]),
-        R_star, m_star, E_star[mi, mj], G_star[mi, mj], beta[mi, mj], mu[mi, mj], dt,
-        (x[ci, 0], x[ci, 1], x[ci, 2]), (v[ci, 0], v[ci, 1], v[ci, 2]),
-        (omega[ci, 0], omega[ci, 1], omega[ci, 2]), mu_r[mi, mj],
-        (omega[cj, 0], omega[cj, 1], omega[cj, 2]))
-    shear[k, 0] = s0
-    shear[k, 1] = s1
-    shear[k, 2] = s2
-    # clump j feels minus this moment: -(r_j x f) - T_r
-    return (state, f0, f1, f2, t0, t1, t2, rj1 * f2 - rj2 * f1 + tr0,
-            rj2 * f0 - rj0 * f2 + tr1, rj0 * f1 - rj1 * f0 + tr2, en)
-
-
 @pnjit
 def pair_forces(pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v, omega, mass,
                 c_mat, E_star, G_star, beta, mu, mu_r, dt, p_out):
@@ -348,65 +278,80 @@ def pair_forces(pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v, om
     (rows of separated pairs are left as they were: the gather skips them). Returns (contacts, new
     contacts). m* and R* are the reduced clump masses and sphere radii; the
     contact point is the middle of the overlap, p = x_j + (r_j - delta/2) n.
+    The per-pair work is written out in the loop: with some 20 arrays, a call
+    per pair costs as much as the pair, and numba's IR inlining of such a
+    function took minutes to compile.
     """
     n_contact = 0
     n_new = 0
     for kk in prange(len(pair_i)):
-        k = np.uint64(kk)  # unsigned indices (see pair_contact)
-        state, f0, f1, f2, ti0, ti1, ti2, tj0, tj1, tj2, en = pair_contact(
-            k, pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v, omega, mass,
-            c_mat, E_star, G_star, beta, mu, mu_r, dt)
-        if state == 0:
+        k = np.uint64(kk)  # unsigned: no negative-index wrap on every access
+        i = np.uint64(pair_i[k])
+        j = np.uint64(pair_j[k])
+        d0 = s_pos[i, 0] - s_pos[j, 0]
+        d1 = s_pos[i, 1] - s_pos[j, 1]
+        d2 = s_pos[i, 2] - s_pos[j, 2]
+        dd = d0 * d0 + d1 * d1 + d2 * d2
+        rr = s_rad[i] + s_rad[j]
+        # apart by far more than round-off: no sqrt (and a spring is zero
+        # whenever its pair is not touching, so nothing to reset)
+        apart = dd > rr * rr * (1.0 + _APART_MARGIN)
+        dist = 0.0
+        delta = 0.0
+        if not apart:
+            dist = math.sqrt(dd)
+            delta = rr - dist
+            apart = delta <= 0.0 or dist == 0.0
+        if apart:
+            if touching[k] != 0:
+                shear[k, 0] = 0.0
+                shear[k, 1] = 0.0
+                shear[k, 2] = 0.0
+                touching[k] = 0
             continue
         n_contact += 1
-        if state == 2:
+        if touching[k] == 0:
             n_new += 1
+            touching[k] = 1
+        inv = 1.0 / dist
+        n0 = d0 * inv
+        n1 = d1 * inv
+        n2 = d2 * inv
+        a = s_rad[j] - 0.5 * delta
+        ci = np.uint64(s_clump[i])
+        cj = np.uint64(s_clump[j])
+        p0 = s_pos[j, 0] + a * n0
+        p1 = s_pos[j, 1] + a * n1
+        p2 = s_pos[j, 2] + a * n2
+        rj0 = p0 - x[cj, 0]
+        rj1 = p1 - x[cj, 1]
+        rj2 = p2 - x[cj, 2]
+        w0 = v[cj, 0] + omega[cj, 1] * rj2 - omega[cj, 2] * rj1
+        w1 = v[cj, 1] + omega[cj, 2] * rj0 - omega[cj, 0] * rj2
+        w2 = v[cj, 2] + omega[cj, 0] * rj1 - omega[cj, 1] * rj0
+        mi = np.uint64(c_mat[ci])
+        mj = np.uint64(c_mat[cj])
+        R_star = s_rad[i] * s_rad[j] / (s_rad[i] + s_rad[j])
+        m_star = mass[ci] * mass[cj] / (mass[ci] + mass[cj])
+        f0, f1, f2, t0, t1, t2, s0, s1, s2, en, tr0, tr1, tr2 = contact_force(
+            (p0, p1, p2), (n0, n1, n2), delta, (w0, w1, w2), (shear[k, 0], shear[k, 1],
+                                                              shear[k, 2]),
+            R_star, m_star, E_star[mi, mj], G_star[mi, mj], beta[mi, mj], mu[mi, mj], dt,
+            (x[ci, 0], x[ci, 1], x[ci, 2]), (v[ci, 0], v[ci, 1], v[ci, 2]),
+            (omega[ci, 0], omega[ci, 1], omega[ci, 2]), mu_r[mi, mj],
+            (omega[cj, 0], omega[cj, 1], omega[cj, 2]))
+        shear[k, 0] = s0
+        shear[k, 1] = s1
+        shear[k, 2] = s2
         p_out[k, 0] = f0
         p_out[k, 1] = f1
         p_out[k, 2] = f2
-        p_out[k, 3] = ti0
-        p_out[k, 4] = ti1
-        p_out[k, 5] = ti2
-        p_out[k, 6] = tj0
-        p_out[k, 7] = tj1
-        p_out[k, 8] = tj2
-        p_out[k, 9] = en
-    return n_contact, n_new
-
-
-@njit
-def pair_forces_serial(pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v, omega,
-                       mass, c_mat, E_star, G_star, beta, mu, mu_r, dt, p_out, force, torque):
-    """:func:`pair_forces` in one serial loop that adds each force to its
-    two clumps at once: force, torque (nc, 3) N, N m are overwritten with
-    the pair forces, in pair order, the order of the threaded gather (so
-    the bits are the same); p_out[k, 9] J as there (the rest unused). Returns (contacts, new)."""
-    force[:] = 0.0
-    torque[:] = 0.0
-    n_contact = 0
-    n_new = 0
-    for k in range(np.uint64(len(pair_i))):  # unsigned indices (see pair_contact)
-        state, f0, f1, f2, ti0, ti1, ti2, tj0, tj1, tj2, en = pair_contact(
-            k, pair_i, pair_j, shear, touching, s_pos, s_rad, s_clump, x, v, omega, mass,
-            c_mat, E_star, G_star, beta, mu, mu_r, dt)
-        if state == 0:
-            continue
-        n_contact += 1
-        if state == 2:
-            n_new += 1
-        ci = np.uint64(s_clump[pair_i[k]])
-        cj = np.uint64(s_clump[pair_j[k]])
-        force[ci, 0] += f0
-        force[ci, 1] += f1
-        force[ci, 2] += f2
-        torque[ci, 0] += ti0
-        torque[ci, 1] += ti1
-        torque[ci, 2] += ti2
-        force[cj, 0] -= f0
-        force[cj, 1] -= f1
-        force[cj, 2] -= f2
-        torque[cj, 0] -= tj0
-        torque[cj, 1] -= tj1
-        torque[cj, 2] -= tj2
+        p_out[k, 3] = t0
+        p_out[k, 4] = t1
+        p_out[k, 5] = t2
+        # clump j feels minus this moment: -(r_j x f) - T_r
+        p_out[k, 6] = rj1 * f2 - rj2 * f1 + tr0
+        p_out[k, 7] = rj2 * f0 - rj0 * f2 + tr1
+        p_out[k, 8] = rj0 * f1 - rj1 * f0 + tr2
         p_out[k, 9] = en
     return n_contact, n_new

@@ -33,50 +33,10 @@ import math
 
 import numpy as np
 
-from ._jit import inline, njit, pnjit, prange
-from .contact import pair_forces, pair_forces_serial
+from ._jit import njit, pnjit, prange
+from .contact import pair_forces
 from .quaternion import cos_sin, quat_mul_s, quat_normalize_s, quat_rows
 from .walls import place_walls, wall_forces
-
-
-@inline
-def kick_one(c, v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity, h, planar):
-    """Half-kick of clump c: v += h (F + F_ext + m g)/m, omega += h R I^-1 R^T (T + T_ext).
-
-    v, omega (nc, 3) m/s, rad/s (in/out); q (nc, 4); mass (nc,) kg; inertia
-    (nc, 3) kg m^2 principal; force, f_ext (nc, 3) N; torque, t_ext (nc, 3)
-    N m; gravity (3,) m/s^2; h s; planar: drop F_z, T_x, T_y.
-    """
-    for a in range(3):
-        v[c, a] += h * ((force[c, a] + f_ext[c, a]) / mass[c] + gravity[a])
-    t0 = torque[c, 0] + t_ext[c, 0]
-    t1 = torque[c, 1] + t_ext[c, 1]
-    t2 = torque[c, 2] + t_ext[c, 2]
-    if planar:
-        v[c, 2] = 0.0
-        omega[c, 2] += h * t2 / inertia[c, 2]
-        return
-    I0 = inertia[c, 0]
-    if I0 == inertia[c, 1] and I0 == inertia[c, 2]:  # isotropic: R I^-1 R^T = 1/I
-        omega[c, 0] += h * t0 / I0
-        omega[c, 1] += h * t1 / I0
-        omega[c, 2] += h * t2 / I0
-        return
-    R00, R01, R02, R10, R11, R12, R20, R21, R22 = quat_rows(q[c, 0], q[c, 1], q[c, 2], q[c, 3])
-    b0 = (R00 * t0 + R10 * t1 + R20 * t2) / inertia[c, 0]
-    b1 = (R01 * t0 + R11 * t1 + R21 * t2) / inertia[c, 1]
-    b2 = (R02 * t0 + R12 * t1 + R22 * t2) / inertia[c, 2]
-    omega[c, 0] += h * (R00 * b0 + R01 * b1 + R02 * b2)
-    omega[c, 1] += h * (R10 * b0 + R11 * b1 + R12 * b2)
-    omega[c, 2] += h * (R20 * b0 + R21 * b1 + R22 * b2)
-
-
-@pnjit
-def kick(v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity, h, planar):
-    """Half-kick of every clump (:func:`kick_one`)."""
-    for cc in prange(v.shape[0]):
-        c = np.uint64(cc)
-        kick_one(c, v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity, h, planar)
 
 
 @njit
@@ -101,123 +61,131 @@ def _rotate_body_axis(q0, q1, q2, q3, L0, L1, L2, I_k, k, h):
     return r[0], r[1], r[2], r[3], L0, L1, L2
 
 
-@inline
-def drift_one(c, x, q, v, omega, inertia, dt):
-    """Drift of clump c: x += dt v; orientation and omega by the free rotor over dt.
+@pnjit
+def clump_stage(v, omega, x, q, mass, inertia, force, torque, f_ext, t_ext, gravity, h, dt,
+                planar, first, s_off, s_pos, s_pos0, disp2, do_kick, do_drift, do_place):
+    """One threaded pass over the clumps, each doing in turn (those asked for):
 
-    x (nc, 3) m, q (nc, 4), v (nc, 3) m/s, omega (nc, 3) rad/s world (in/out),
-    inertia (nc, 3) kg m^2 principal, dt s.
+    kick over h s: v += h (F + F_ext + m g)/m, omega += h R I^-1 R^T (T + T_ext)
+    (h = dt/2 opening a step; dt when it also closes the previous one, whose
+    forces are the same); drift over dt s: x += dt v, orientation and omega
+    by the free rotor; place: world sphere centres s_pos = x_c + R(q_c)
+    offset. Returns the largest squared sphere displacement since s_pos0
+    (the last rebuild), m^2, if placing (disp2 (nc,) scratch), else 0.
+
+    v, omega (nc, 3) m/s, rad/s world, x (nc, 3) m, q (nc, 4) (in/out);
+    mass (nc,) kg; inertia (nc, 3) kg m^2 principal; force, f_ext (nc, 3) N;
+    torque, t_ext (nc, 3) N m; gravity (3,) m/s^2; planar: drop F_z, T_x,
+    T_y; first (nc + 1,) sphere ranges, s_off (ns, 3) m body offsets, s_pos,
+    s_pos0 (ns, 3) m. One kernel with the per-clump work written out in its
+    loop: numba's IR-level inlining of per-clump functions (their call
+    overhead rivals their work) took minutes to compile, this takes seconds.
     """
-    for a in range(3):
-        x[c, a] += dt * v[c, a]
-    I0 = inertia[c, 0]
-    I1 = inertia[c, 1]
-    I2 = inertia[c, 2]
-    w0 = omega[c, 0]
-    w1 = omega[c, 1]
-    w2 = omega[c, 2]
-    q0 = q[c, 0]
-    q1 = q[c, 1]
-    q2 = q[c, 2]
-    q3 = q[c, 3]
-    if I0 == I1 and I1 == I2:  # isotropic: exact rotation about omega
-        wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-        if wn > 0.0:
-            ch, sh = cos_sin(0.5 * wn * dt)
-            s = sh / wn
-            r = quat_mul_s(ch, s * w0, s * w1, s * w2, q0, q1, q2, q3)
-            q[c, 0], q[c, 1], q[c, 2], q[c, 3] = quat_normalize_s(r[0], r[1], r[2], r[3])
-        return
-    R00, R01, R02, R10, R11, R12, R20, R21, R22 = quat_rows(q0, q1, q2, q3)
-    L0 = I0 * (R00 * w0 + R10 * w1 + R20 * w2)
-    L1 = I1 * (R01 * w0 + R11 * w1 + R21 * w2)
-    L2 = I2 * (R02 * w0 + R12 * w1 + R22 * w2)
-    q0, q1, q2, q3, L0, L1, L2 = _rotate_body_axis(q0, q1, q2, q3, L0, L1, L2, I0, 0, 0.5 * dt)
-    q0, q1, q2, q3, L0, L1, L2 = _rotate_body_axis(q0, q1, q2, q3, L0, L1, L2, I1, 1, 0.5 * dt)
-    q0, q1, q2, q3, L0, L1, L2 = _rotate_body_axis(q0, q1, q2, q3, L0, L1, L2, I2, 2, dt)
-    q0, q1, q2, q3, L0, L1, L2 = _rotate_body_axis(q0, q1, q2, q3, L0, L1, L2, I1, 1, 0.5 * dt)
-    q0, q1, q2, q3, L0, L1, L2 = _rotate_body_axis(q0, q1, q2, q3, L0, L1, L2, I0, 0, 0.5 * dt)
-    q0, q1, q2, q3 = quat_normalize_s(q0, q1, q2, q3)
-    q[c, 0] = q0
-    q[c, 1] = q1
-    q[c, 2] = q2
-    q[c, 3] = q3
-    R00, R01, R02, R10, R11, R12, R20, R21, R22 = quat_rows(q0, q1, q2, q3)
-    omega[c, 0] = R00 * L0 / I0 + R01 * L1 / I1 + R02 * L2 / I2
-    omega[c, 1] = R10 * L0 / I0 + R11 * L1 / I1 + R12 * L2 / I2
-    omega[c, 2] = R20 * L0 / I0 + R21 * L1 / I1 + R22 * L2 / I2
-
-
-@pnjit
-def drift(x, q, v, omega, inertia, dt):
-    """Drift of every clump (:func:`drift_one`)."""
-    for cc in prange(x.shape[0]):
-        c = np.uint64(cc)
-        drift_one(c, x, q, v, omega, inertia, dt)
-
-
-@inline
-def place_one(c, x, q, first, s_off, s_pos, s_pos0):
-    """World centres s_pos = x_c + R(q_c) offset of the spheres of clump c;
-    returns their largest squared displacement (m^2) since s_pos0."""
-    d2 = 0.0
-    if first[c + 1] - first[c] == 1 and s_off[first[c], 0] == 0.0 \
-            and s_off[first[c], 1] == 0.0 and s_off[first[c], 2] == 0.0:
-        s = np.uint64(first[c])  # a sphere at its centre of mass: x + R 0 = x exactly
-        e = 0.0
-        for a in range(3):
-            s_pos[s, a] = x[c, a]
-            e += (x[c, a] - s_pos0[s, a]) ** 2
-        return e
-    R00, R01, R02, R10, R11, R12, R20, R21, R22 = quat_rows(q[c, 0], q[c, 1], q[c, 2], q[c, 3])
-    for ss in range(first[c], first[c + 1]):
-        s = np.uint64(ss)
-        o0 = s_off[s, 0]
-        o1 = s_off[s, 1]
-        o2 = s_off[s, 2]
-        p0 = x[c, 0] + R00 * o0 + R01 * o1 + R02 * o2
-        p1 = x[c, 1] + R10 * o0 + R11 * o1 + R12 * o2
-        p2 = x[c, 2] + R20 * o0 + R21 * o1 + R22 * o2
-        s_pos[s, 0] = p0
-        s_pos[s, 1] = p1
-        s_pos[s, 2] = p2
-        e = 0.0
-        e += (p0 - s_pos0[s, 0]) ** 2
-        e += (p1 - s_pos0[s, 1]) ** 2
-        e += (p2 - s_pos0[s, 2]) ** 2
-        d2 = max(d2, e)
-    return d2
-
-
-@pnjit
-def place_spheres(x, q, first, s_off, s_pos, s_pos0, disp2):
-    """World sphere centres s_pos (ns, 3) m = x_c + R(q_c) offset; returns the
-    largest squared displacement (m^2) since s_pos0 (the last rebuild).
-    disp2 (nc,) scratch."""
-    for cc in prange(x.shape[0]):
-        c = np.uint64(cc)
-        disp2[c] = place_one(c, x, q, first, s_off, s_pos, s_pos0)
-    d2 = 0.0
-    for c in range(x.shape[0]):
-        d2 = max(d2, disp2[c])
-    return d2
-
-
-@pnjit
-def kick_drift_place(v, omega, x, q, mass, inertia, force, torque, f_ext, t_ext, gravity, h,
-                     dt, planar, first, s_off, s_pos, s_pos0, disp2):
-    """Clump by clump: kick over h s (dt/2 opening a step; dt when it also
-    closes the previous one, whose forces are the same), drift over dt s,
-    sphere centres. Returns the largest squared sphere displacement since
-    the last rebuild, m^2 (disp2 (nc,) scratch)."""
     for cc in prange(x.shape[0]):
         c = np.uint64(cc)  # unsigned: no negative-index wrap on every access
-        kick_one(c, v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity, h, planar)
-        drift_one(c, x, q, v, omega, inertia, dt)
-        disp2[c] = place_one(c, x, q, first, s_off, s_pos, s_pos0)
+        if do_kick:
+            for a in range(3):
+                v[c, a] += h * ((force[c, a] + f_ext[c, a]) / mass[c] + gravity[a])
+            t0 = torque[c, 0] + t_ext[c, 0]
+            t1 = torque[c, 1] + t_ext[c, 1]
+            t2 = torque[c, 2] + t_ext[c, 2]
+            I0 = inertia[c, 0]
+            if planar:
+                v[c, 2] = 0.0
+                omega[c, 2] += h * t2 / inertia[c, 2]
+            elif I0 == inertia[c, 1] and I0 == inertia[c, 2]:  # isotropic: R I^-1 R^T = 1/I
+                omega[c, 0] += h * t0 / I0
+                omega[c, 1] += h * t1 / I0
+                omega[c, 2] += h * t2 / I0
+            else:
+                R00, R01, R02, R10, R11, R12, R20, R21, R22 = quat_rows(q[c, 0], q[c, 1],
+                                                                        q[c, 2], q[c, 3])
+                b0 = (R00 * t0 + R10 * t1 + R20 * t2) / inertia[c, 0]
+                b1 = (R01 * t0 + R11 * t1 + R21 * t2) / inertia[c, 1]
+                b2 = (R02 * t0 + R12 * t1 + R22 * t2) / inertia[c, 2]
+                omega[c, 0] += h * (R00 * b0 + R01 * b1 + R02 * b2)
+                omega[c, 1] += h * (R10 * b0 + R11 * b1 + R12 * b2)
+                omega[c, 2] += h * (R20 * b0 + R21 * b1 + R22 * b2)
+        if do_drift:
+            for a in range(3):
+                x[c, a] += dt * v[c, a]
+            I0 = inertia[c, 0]
+            I1 = inertia[c, 1]
+            I2 = inertia[c, 2]
+            w0 = omega[c, 0]
+            w1 = omega[c, 1]
+            w2 = omega[c, 2]
+            q0 = q[c, 0]
+            q1 = q[c, 1]
+            q2 = q[c, 2]
+            q3 = q[c, 3]
+            if I0 == I1 and I1 == I2:  # isotropic: exact rotation about omega
+                wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+                if wn > 0.0:
+                    ch, sh = cos_sin(0.5 * wn * dt)
+                    sw = sh / wn
+                    r = quat_mul_s(ch, sw * w0, sw * w1, sw * w2, q0, q1, q2, q3)
+                    q[c, 0], q[c, 1], q[c, 2], q[c, 3] = quat_normalize_s(r[0], r[1], r[2],
+                                                                          r[3])
+            else:
+                R00, R01, R02, R10, R11, R12, R20, R21, R22 = quat_rows(q0, q1, q2, q3)
+                L0 = I0 * (R00 * w0 + R10 * w1 + R20 * w2)
+                L1 = I1 * (R01 * w0 + R11 * w1 + R21 * w2)
+                L2 = I2 * (R02 * w0 + R12 * w1 + R22 * w2)
+                # the symmetric splitting 1, 2, 3, 2, 1 (module docstring)
+                q0, q1, q2, q3, L0, L1, L2 = _rotate_body_axis(q0, q1, q2, q3, L0, L1, L2, I0,
+                                                               0, 0.5 * dt)
+                q0, q1, q2, q3, L0, L1, L2 = _rotate_body_axis(q0, q1, q2, q3, L0, L1, L2, I1,
+                                                               1, 0.5 * dt)
+                q0, q1, q2, q3, L0, L1, L2 = _rotate_body_axis(q0, q1, q2, q3, L0, L1, L2, I2,
+                                                               2, dt)
+                q0, q1, q2, q3, L0, L1, L2 = _rotate_body_axis(q0, q1, q2, q3, L0, L1, L2, I1,
+                                                               1, 0.5 * dt)
+                q0, q1, q2, q3, L0, L1, L2 = _rotate_body_axis(q0, q1, q2, q3, L0, L1, L2, I0,
+                                                               0, 0.5 * dt)
+                q0, q1, q2, q3 = quat_normalize_s(q0, q1, q2, q3)
+                q[c, 0] = q0
+                q[c, 1] = q1
+                q[c, 2] = q2
+                q[c, 3] = q3
+                R00, R01, R02, R10, R11, R12, R20, R21, R22 = quat_rows(q0, q1, q2, q3)
+                omega[c, 0] = R00 * L0 / I0 + R01 * L1 / I1 + R02 * L2 / I2
+                omega[c, 1] = R10 * L0 / I0 + R11 * L1 / I1 + R12 * L2 / I2
+                omega[c, 2] = R20 * L0 / I0 + R21 * L1 / I1 + R22 * L2 / I2
+        if do_place:
+            if first[c + 1] - first[c] == 1 and s_off[first[c], 0] == 0.0 \
+                    and s_off[first[c], 1] == 0.0 and s_off[first[c], 2] == 0.0:
+                s = np.uint64(first[c])  # a sphere at its centre of mass: x + R 0 = x exactly
+                e = 0.0
+                for a in range(3):
+                    s_pos[s, a] = x[c, a]
+                    e += (x[c, a] - s_pos0[s, a]) ** 2
+                disp2[c] = e
+            else:
+                R00, R01, R02, R10, R11, R12, R20, R21, R22 = quat_rows(q[c, 0], q[c, 1],
+                                                                        q[c, 2], q[c, 3])
+                dm = 0.0
+                for ss in range(first[c], first[c + 1]):
+                    s = np.uint64(ss)
+                    o0 = s_off[s, 0]
+                    o1 = s_off[s, 1]
+                    o2 = s_off[s, 2]
+                    p0 = x[c, 0] + R00 * o0 + R01 * o1 + R02 * o2
+                    p1 = x[c, 1] + R10 * o0 + R11 * o1 + R12 * o2
+                    p2 = x[c, 2] + R20 * o0 + R21 * o1 + R22 * o2
+                    s_pos[s, 0] = p0
+                    s_pos[s, 1] = p1
+                    s_pos[s, 2] = p2
+                    e = 0.0
+                    e += (p0 - s_pos0[s, 0]) ** 2
+                    e += (p1 - s_pos0[s, 1]) ** 2
+                    e += (p2 - s_pos0[s, 2]) ** 2
+                    dm = max(dm, e)
+                disp2[c] = dm
     d2 = 0.0
-    for c in range(x.shape[0]):
-        d2 = max(d2, disp2[c])
+    if do_place:
+        for c in range(x.shape[0]):
+            d2 = max(d2, disp2[c])
     return d2
 
 
@@ -268,6 +236,26 @@ def gather(first, cp_start, cp_entry, p_touch, p_out, w_count, w_f, w_t, force, 
 
 
 @njit
+def pair_scatter(pair_i, pair_j, touching, s_clump, p_out, force, torque):
+    """Force, torque (nc, 3) N, N m overwritten with the sums of the rows of
+    :func:`pair_forces` over the touching pairs, added to both clumps of a
+    pair as they come, in pair order: the serial counterpart of the threaded
+    gather, which adds the same numbers in the same order."""
+    force[:] = 0.0
+    torque[:] = 0.0
+    for k in range(np.uint64(len(pair_i))):  # unsigned indices
+        if not touching[k]:
+            continue
+        ci = np.uint64(s_clump[pair_i[k]])
+        cj = np.uint64(s_clump[pair_j[k]])
+        for a in range(3):
+            force[ci, a] += p_out[k, a]
+            torque[ci, a] += p_out[k, 3 + a]
+            force[cj, a] -= p_out[k, a]
+            torque[cj, a] -= p_out[k, 6 + a]
+
+
+@njit
 def wall_scatter(s_clump, w_count, w_f, w_t, force, torque):
     """Add the wall-slot forces and moments to their clumps, sphere by sphere
     and slot by slot (the gather's order): force, torque (nc, 3) N, N m."""
@@ -292,30 +280,24 @@ def contact_forces(x, v, omega, mass, c_mat, first, s_pos, s_rad, s_clump,
                    torque, stats, serial):
     """Contact force and torque of every clump (nc, 3), N and N m (overwritten).
 
-    With serial (the caller runs on one numba thread) the pair forces are
-    added to both clumps as they come
-    (:func:`~fedem.dem.contact.pair_forces_serial`); on more threads, every
-    pair and every sphere's wall contacts are evaluated on their own
-    (pair_forces, wall_forces) and each clump gathers its share
-    (:func:`gather`). Both add the same numbers in the same order, so the
-    bits do not depend on the thread count. dt (s) advances the tangential
-    springs (0 re-evaluates without doing so). stats (8,) out: [0]
-    sphere-sphere contacts, [1] wall contacts, [3] += contacts that started,
-    [4] wall-slot overflow.
+    Every pair and every sphere's wall contacts are evaluated on their own
+    (:func:`~fedem.dem.contact.pair_forces`, wall_forces); with serial (the
+    caller runs on one numba thread) the results are then added to their
+    clumps as they come (pair_scatter, wall_scatter), on more threads each
+    clump gathers its share (:func:`gather`). Both add the same numbers in
+    the same order, so the bits do not depend on the thread count. dt (s)
+    advances the tangential springs (0 re-evaluates without doing so).
+    stats (8,) out: [0] sphere-sphere contacts, [1] wall contacts, [3] +=
+    contacts that started, [4] wall-slot overflow.
     """
-    if serial:
-        n_p, new_p = pair_forces_serial(pair_i, pair_j, p_shear, p_touch, s_pos, s_rad,
-                                        s_clump, x, v, omega, mass, c_mat, E_star, G_star,
-                                        beta, mu, mu_r, dt, p_out, force, torque)
-    else:
-        n_p, new_p = pair_forces(pair_i, pair_j, p_shear, p_touch, s_pos, s_rad, s_clump, x,
-                                 v, omega, mass, c_mat, E_star, G_star, beta, mu, mu_r, dt,
-                                 p_out)
+    n_p, new_p = pair_forces(pair_i, pair_j, p_shear, p_touch, s_pos, s_rad, s_clump, x, v,
+                             omega, mass, c_mat, E_star, G_star, beta, mu, mu_r, dt, p_out)
     n_w, new_w, over = wall_forces(s_pos, s_rad, s_clump, x, v, omega, mass, c_mat, vert,
                                    faces, plane, f_mat, f_grp, g_kin, wc_start, wc_face,
                                    w_count, w_key, w_n, w_shear, E_star, G_star, beta, mu, mu_r,
                                    dt, w_f, w_t, w_en)
     if serial:
+        pair_scatter(pair_i, pair_j, p_touch, s_clump, p_out, force, torque)
         wall_scatter(s_clump, w_count, w_f, w_t, force, torque)
     else:
         gather(first, cp_start, cp_entry, p_touch, p_out, w_count, w_f, w_t, force, torque)
@@ -366,13 +348,17 @@ def advance(n_steps, resume, dt, gravity, planar, half_skin,
     """
     h2 = half_skin * half_skin
     moving = centre0.shape[0] > 0
+    # np.bool_: plain booleans; the constants True and False would be numba literals,
+    # and each combination of literals another compile of clump_stage
+    yes, no = np.bool_(True), np.bool_(False)
     for k in range(n_steps):
         if not (resume and k == 0):
             # the closing half-kick of step k-1 and the opening one of step k
             # take the same forces: one pass over the clumps does both
             h = 0.5 * dt if k == 0 else dt
-            d2 = kick_drift_place(v, omega, x, q, mass, inertia, force, torque, f_ext, t_ext,
-                                  gravity, h, dt, planar, first, s_off, s_pos, s_pos0, disp2)
+            d2 = clump_stage(v, omega, x, q, mass, inertia, force, torque, f_ext, t_ext,
+                             gravity, h, dt, planar, first, s_off, s_pos, s_pos0, disp2, yes, yes,
+                             yes)
             if moving:
                 g_kin[:, :] = m_kin[k]
                 d2 = max(d2, place_walls(m_d[k], m_q[k], centre0, vert_ref, v_grp, vert, faces,
@@ -385,7 +371,7 @@ def advance(n_steps, resume, dt, gravity, planar, half_skin,
                        w_shear, w_f, w_t, w_en, E_star, G_star, beta, mu, mu_r, dt, force,
                        torque, stats, serial)
         if stats[4] != 0 or k == n_steps - 1:
-            kick(v, omega, q, mass, inertia, force, torque, f_ext, t_ext, gravity, 0.5 * dt,
-                 planar)
+            clump_stage(v, omega, x, q, mass, inertia, force, torque, f_ext, t_ext, gravity,
+                        0.5 * dt, dt, planar, first, s_off, s_pos, s_pos0, disp2, yes, no, no)
             return k + 1
     return n_steps

@@ -249,8 +249,11 @@ class DEM:
             place_walls(self._wall_d, self._wall_q, self._centre0, self._vert_ref, self._v_grp,
                         self.vertices, self.faces, self._m_faces, self._planes, self._vert0)
         with self._threads():
-            integrate.place_spheres(c.x, c.q, c.first, c.offset, self._s_pos, self._s_pos0,
-                                    self._disp2)
+            integrate.clump_stage(c.v, c.omega, c.x, c.q, c.mass, c.inertia,
+                                  self.contact_force, self.contact_torque, self.force_ext,
+                                  self.torque_ext, self.gravity, 0.0, 0.0, self.planar,
+                                  c.first, c.offset, self._s_pos, self._s_pos0, self._disp2,
+                                  False, False, True)
             self._rebuild()
             self._forces(0.0)
 
