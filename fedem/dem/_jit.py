@@ -20,12 +20,20 @@ time slice each (measured: 2 threads 40x slower than 1 on N = 1000 spheres
 with one core busy; passive, 0.8x). It must be set before libgomp starts,
 which numba does at the first threaded call (if another library started it
 earlier, its setting stays).
+
+A cold cache is filled by one process at a time (:func:`warm`): the ranks of
+an MPI run, or parallel test workers, would otherwise each compile the same
+kernels at once (a minute or more of CPU each) and then race to write them.
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import os
+import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numba
@@ -39,6 +47,41 @@ _DIGEST = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(_SRC.glob("*.py
 CACHE_DIR = str(Path(numba.core.config.CACHE_DIR or _SRC / "__pycache__") / f"numba-{_DIGEST[:16]}")
 
 FLAGS = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
+_WARM: set[str] = set()
+
+
+def warm(tag: str, run: Callable[[], None]) -> None:
+    """Compile (or load) a group of kernels once, before the process needs them.
+
+    ``run()`` calls the kernels on a tiny problem with the argument types of
+    real ones. On a cold cache the first process to get here runs it under
+    an exclusive lock on the cache directory (announced on stderr) and
+    leaves a marker ``warm-<tag>``; processes arriving meanwhile wait for the
+    lock and then load the compiled code instead of compiling it too. Once
+    per process; with a marker already there, nothing is done (the kernels
+    load at their first call); without a writable cache, no lock.
+    """
+    if tag in _WARM:
+        return
+    _WARM.add(tag)  # first: run() may construct what calls warm()
+    marker = Path(CACHE_DIR) / f"warm-{tag}"
+    if marker.exists():
+        return
+    try:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        lock = open(marker.parent / "compile.lock", "a")  # noqa: SIM115 (held below)
+    except OSError:
+        run()
+        return
+    with lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        if marker.exists():  # another process compiled them while this one waited
+            return
+        print(f"fedem: compiling the {tag} kernels into {CACHE_DIR} (once after installing or "
+              "editing fedem; a minute or two) ...", file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
+        run()
+        marker.write_text(f"compiled in {time.perf_counter() - t0:.1f} s\n")
 
 
 def _compile(fn, flags):

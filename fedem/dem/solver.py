@@ -34,8 +34,8 @@ import math
 import numba
 import numpy as np
 
-from . import integrate, search
-from .clumps import ClumpSet
+from . import _jit, integrate, search
+from .clumps import ClumpSet, sphere, two_sphere
 from .contact import Material, mix
 from .walls import (
     MAX_WALL_CONTACTS,
@@ -61,6 +61,24 @@ def rayleigh_dt(R, density, E, nu):
     G = np.asarray(E, dtype=float) / (2.0 * (1.0 + np.asarray(nu, dtype=float)))
     return np.pi * np.asarray(R) * np.sqrt(np.asarray(density) / G) / (0.1631 * np.asarray(nu)
                                                                         + 0.8766)
+
+
+def _warm_up():
+    """Every kernel of a DEM's life, on a tiny scene with the argument types of
+    real ones: a sphere just above a two-sphere clump on a floor, a face
+    moving fast enough to rebuild the lists at every step; refreshed, stepped,
+    its energy taken."""
+    t = [sphere(0.01), two_sphere(0.01, 0.015)]
+    cs = ClumpSet.from_templates(t, [[0.0, 0.0, 0.0295], [0.0, 0.0, 0.01]], kind=[0, 1],
+                                 density=2500.0)
+    vert = np.array([[-1.0, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0], [0, 0, 0.5],
+                     [0.1, 0, 0.5], [0, 0.1, 0.5]])
+    faces = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]])
+    lift = WallMotion(faces=np.array([2]), velocity=lambda t: (0.0, 0.0, 20.0))
+    d = DEM(cs, Material(E=1e7, nu=0.3, e=0.5, mu=0.5), walls=(vert, faces), wall_motion=lift)
+    d.refresh()
+    d.step(3)
+    d.energy()
 
 
 class DEM:
@@ -90,6 +108,7 @@ class DEM:
                  skin: float | None = None, restitution: dict | None = None,
                  friction: dict | None = None, rolling: dict | None = None,
                  wall_motion=None):
+        _jit.warm("DEM", _warm_up)
         self.clumps = c = clumps
         self.dim = c.dim
         self.planar = c.dim == 2
