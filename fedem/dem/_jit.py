@@ -56,16 +56,15 @@ def warm(tag: str, run: Callable[[], None]) -> None:
     ``run()`` calls the kernels on a tiny problem with the argument types of
     real ones. On a cold cache the first process to get here runs it under
     an exclusive lock on the cache directory (announced on stderr) and
-    leaves a marker ``warm-<tag>-numba<version>``; processes arriving
-    meanwhile wait for the lock and then load the compiled code instead of
-    compiling it too. Once per process; with a marker already there, nothing
-    is done (the kernels load at their first call); without a writable
-    cache, no lock.
+    leaves a marker ``warm-<tag>``; processes arriving meanwhile wait for the
+    lock and then load the compiled code instead of compiling it too. Once
+    per process; with a marker already there, nothing is done (the kernels
+    load at their first call); without a writable cache, no lock.
     """
     if tag in _WARM:
         return
     _WARM.add(tag)  # first: run() may construct what calls warm()
-    marker = Path(CACHE_DIR) / f"warm-{tag}-numba{numba.__version__}"  # numba recompiles
+    marker = Path(CACHE_DIR) / f"warm-{tag}"
     if marker.exists():
         return
     try:

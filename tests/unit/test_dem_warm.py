@@ -39,7 +39,7 @@ def test_two_processes_compile_once_and_the_second_waits(tmp_path):
     # one run, whole: the other process waited for it and found the marker
     assert log.read_text().split() == ["start", "end"]
     assert sum("compiling the probe kernels" in e for e in errs) == 1
-    assert len(list((tmp_path / "cache").glob("warm-probe-numba*"))) == 1
+    assert (tmp_path / "cache" / "warm-probe").exists()
     # a later process finds the marker and runs nothing
     subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, timeout=120)
     assert log.read_text().split() == ["start", "end"]
