@@ -265,7 +265,8 @@ class Numerics:
     stays the preconditioner of the monolithic solve (0: a new LU every step;
     fedem.fluid.coupled); linear_solver: water/air scenes: the monolithic solve,
     "lu" (MUMPS), "block" (FGMRES on a Schur block preconditioner) or "auto"
-    (block in 3-D, where an LU grows too costly, unless reuse_lu keeps one; LU in 2-D);
+    (block in 3-D and from 10 000 unknowns in 2-D, where an LU grows too costly, unless
+    reuse_lu keeps one; an LU below; fedem.fluid.coupled.AUTO_BLOCK_MIN);
     convection: one-phase scenes: the IPCS predictor's convection, "skew" (with the
     Temam term, energy-neutral), "advective" or "auto" (advective with a velocity
     inlet, skew otherwise; fedem.fluid.ipcs); gravity_form: water/air scenes, "volume"
@@ -474,11 +475,14 @@ class Scene:
 
     def linear_solver(self) -> str:
         """The monolithic solve of a water/air run: numerics.linear_solver, "auto"
-        resolved ("block" in 3-D without reuse_lu, else "lu")."""
+        resolved where the scene decides it ("block" in 3-D without reuse_lu, "lu" with
+        reuse_lu); a 2-D "auto" stays, for the solver to pick by its unknowns."""
         n = self.numerics
         if n.linear_solver != "auto":
             return n.linear_solver
-        return "block" if self.gdim == 3 and not n.reuse_lu else "lu"
+        if n.reuse_lu:
+            return "lu"
+        return "block" if self.gdim == 3 else "auto"
 
     def convection(self) -> str:
         """The IPCS convection form of a one-phase run: numerics.convection, "auto"
@@ -543,8 +547,12 @@ class Scene:
             solid = "no bodies (no DEM, no coupling)"
         line = f"model: {dims} | {flow} | {solid}"
         if self.two_phase:  # fedem.vof.two_phase runs the monolithic solver
+            from .fluid.coupled import AUTO_BLOCK_MIN
+
             inertia = {"energy": "energy-stable BDF1", "bdf2": "BDF2"}[self.inertia()]
             lu = {"block": "FGMRES on a Schur block preconditioner",
+                  "auto": (f"a new LU each step below {AUTO_BLOCK_MIN} unknowns, FGMRES on "
+                           "a Schur block preconditioner above"),
                   "lu": (f"GMRES on an LU kept up to {n.reuse_lu} iterations" if n.reuse_lu
                          else "a new LU each step")}[self.linear_solver()]
             grav = ", gravity on the interface" if self.gravity_form() == "interface" else ""

@@ -9,7 +9,10 @@ cd "$(dirname "$0")/.."
 APT_PACKAGES=(python3-dolfinx-real python3-petsc4py python3-gmsh python3-ufl
   python3-basix python3-ffcx python3-mpi4py python3-numba python3-meshio
   python3-scipy python3-venv python3-dev python3-setuptools python3-wheel libegl1
-  openmpi-bin make git)
+  openmpi-bin make git libopenblas0-serial)
+# libopenblas0-serial: MUMPS's dense kernels on OpenBLAS instead of the reference BLAS
+# (Debian's default): the 2-D dam break's 23k-dof factorisations take half the time.
+# Serial, so that MPI ranks and test workers do not each start BLAS threads.
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do

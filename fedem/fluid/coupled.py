@@ -63,6 +63,13 @@ entering the water stalled ILU(0) at 1e-3 of |b|, ILU(1) converged in 17
 iterations), then, up to LU_FALLBACK_MAX unknowns, with an LU; above, the
 step fails (SolverDivergedError: the run stops with its last checkpoint).
 
+The default, ``linear="auto"``, takes the block solve in 3-D and, in 2-D, from
+AUTO_BLOCK_MIN unknowns. Measured on the 2-D dam breaks (MUMPS on OpenBLAS),
+whole runs: the obstacle case at 3k unknowns took the same time either way;
+Martin & Moyce at 23k took 1.7x less with the block solve, at 91k 2.1x less,
+the front position the same to 4e-9. Below the threshold an LU is as fast
+and exact.
+
 Boundary conditions: NoSlip, FreeSlip on axis-aligned planes (normal
 component fixed), VelocityInlet (its value at t^n+1 each step; water/air
 scenes with an inlet, fedem.scene), Outlet and OpenTop as the natural traction
@@ -125,7 +132,10 @@ BLOCK_OPTIONS = {"ksp_type": "fgmres", "ksp_rtol": 1e-8, "ksp_atol": 0.0, "ksp_m
 # iterations; this converged in 17, at about 2.5x ILU(0)'s cost a solve where both do)
 BLOCK_ROBUST = {"ksp_max_it": 500, "fieldsplit_u_pc_type": "asm",
                 "fieldsplit_u_sub_pc_type": "ilu", "fieldsplit_u_sub_pc_factor_levels": 1}
-LINEAR = ("lu", "block")
+LINEAR = ("auto", "lu", "block")
+# linear="auto": the block solve from this many unknowns (and always in 3-D), an LU below
+# (module docstring)
+AUTO_BLOCK_MIN = 10_000
 # the largest system (unknowns) a failed block solve is redone by an LU: the 3-D landslide
 # site's 267k took > 10 min and 5 GB a rank in MUMPS; above it the run stops instead
 LU_FALLBACK_MAX = 100_000
@@ -149,8 +159,9 @@ class CoupledNS:
     physical pressure), see fedem.vof.potential;
     reuse_lu: GMRES iterations up to which an earlier step's LU stays the
     preconditioner (0: a new factorisation every step, direct), see the module docstring;
-    linear: "lu" (MUMPS, default) or "block" (FGMRES on a Schur-complement block
-    preconditioner, for 3-D; module docstring).
+    linear: "lu" (MUMPS), "block" (FGMRES on a Schur-complement block preconditioner)
+    or "auto" (default: block in 3-D and from AUTO_BLOCK_MIN unknowns, unless reuse_lu
+    keeps an LU; an LU below; module docstring).
     Exposes the same state and step interface as IPCS (u, p, t, step, next_dt, cfl).
     """
 
@@ -176,7 +187,7 @@ class CoupledNS:
                  time_stepping: TimeStepping | None = None, petsc=None, degree=2,
                  rho_n=None, grad_div: float = 0.0, penalty=None, gravity_potential=None,
                  backflow: float = 0.5, rho_gravity=None, reuse_lu: int = 0,
-                 linear: str = "lu"):
+                 linear: str = "auto"):
         msh = domain.mesh
         if int(reuse_lu) != reuse_lu or reuse_lu < 0:
             raise ValueError(f"reuse_lu must be an integer >= 0, got {reuse_lu!r}")
@@ -184,7 +195,7 @@ class CoupledNS:
             raise ValueError(f"linear must be one of {LINEAR}, got {linear!r}")
         if linear == "block" and reuse_lu:
             raise ValueError("reuse_lu keeps an LU: it does not combine with linear='block'")
-        self.linear = linear
+        self.linear = linear  # "auto" is resolved in _solver, once the unknowns are known
         self.krylov_its = 0  # linear="block": iterations of the last solve
         self.reuse_lu = int(reuse_lu)
         self.lu_count = 0  # factorisations so far (reuse_lu: how often the LU was renewed)
@@ -376,6 +387,9 @@ class CoupledNS:
         prefix = f"fedem_ns{CoupledNS._count}_"
         self.A = dfx.fem_petsc.create_matrix(self.a_form)
         self.b = dfx.fem_petsc.create_vector(self.L_form)
+        if self.linear == "auto":
+            big = self.A.getSize()[0] >= AUTO_BLOCK_MIN
+            self.linear = "block" if (self.gdim == 3 or big) and not self.reuse_lu else "lu"
         base = REUSE_OPTIONS if self.reuse_lu else LU_OPTIONS
         self._split = None  # linear="block": the velocity and pressure rows
         if self.linear == "block":

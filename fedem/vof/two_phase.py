@@ -157,8 +157,9 @@ class TwoPhase:
     iterations up to which an earlier step's LU stays its preconditioner (0: a new LU
     every step; fedem.fluid.coupled); air_cfl: the CFL target in cells of air alone
     (alpha <= AIR_ALPHA; default the time stepping's cfl, as in water), see
-    :meth:`_two_cfl_rate`; linear: the coupled solver's linear solve, "lu" (MUMPS)
-    or "block" (FGMRES on a Schur-complement block preconditioner, for 3-D).
+    :meth:`_two_cfl_rate`; linear: the coupled solver's linear solve, "lu" (MUMPS),
+    "block" (FGMRES on a Schur-complement block preconditioner) or "auto" (block in
+    3-D and for large 2-D systems, fedem.fluid.coupled.AUTO_BLOCK_MIN).
     """
 
     def __init__(self, domain, conditions, *, gravity, phases: Phases = DEFAULT_PHASES,
@@ -167,7 +168,7 @@ class TwoPhase:
                  alpha_inflow: dict | None = None, pressure: str = "variable",
                  solver: str = "coupled", inertia: str | None = None, grad_div: float = 0.1,
                  petsc=None, penalty=None, gravity_form: str = "volume", reuse_lu: int = 0,
-                 air_cfl: float | None = None, linear: str = "lu"):
+                 air_cfl: float | None = None, linear: str = "auto"):
         self.domain, self.phases = domain, phases
         if air_cfl is not None and not air_cfl >= time_stepping.cfl:
             raise ValueError(f"air_cfl must be >= the CFL target {time_stepping.cfl}, "
@@ -175,7 +176,7 @@ class TwoPhase:
         self.air_cfl = air_cfl
         if reuse_lu and solver != "coupled":
             raise ValueError("reuse_lu applies to the coupled solver only")
-        if linear != "lu" and solver != "coupled":
+        if linear not in ("auto", "lu") and solver != "coupled":
             raise ValueError("linear applies to the coupled solver only")
         self.vof = Advection(domain, sharpening=sharpening, cfl=vof_cfl, inflow=alpha_inflow)
         V0 = self.vof.V

@@ -203,11 +203,31 @@ def test_block_preconditioner_solves_the_direct_solves_steps_in_3d(top):
     assert block.fluid.lu_count == 0 and 0 < max(its) <= 60
 
 
+def test_auto_linear_solve_is_the_lu_for_small_2d_systems_and_the_block_one_otherwise():
+    """linear="auto" (the default): an LU below AUTO_BLOCK_MIN unknowns in 2-D, the block
+    solve from there and in 3-D, an LU whenever reuse_lu keeps one. The threshold
+    counts the global unknowns (the same choice on every rank)."""
+    from fedem.fluid.coupled import AUTO_BLOCK_MIN
+
+    def pick(dom, **kw):
+        conds = [fluid.FreeSlip(tag=t) for t in dom.facet_names]
+        s = CoupledNS(dom, conds, rho=1000.0, mu=1e-3, **kw)
+        return s.A.getSize()[0], s.linear
+
+    small, big = mesh.tank((1.0, 1.0), 0.05), mesh.tank((1.0, 1.0), 0.02)
+    n_small, lin_small = pick(small)
+    n_big, lin_big = pick(big)
+    assert n_small < AUTO_BLOCK_MIN <= n_big
+    assert (lin_small, lin_big) == ("lu", "block")
+    assert pick(big, reuse_lu=10)[1] == "lu"
+    assert pick(mesh.tank((0.2, 0.1, 0.1), 0.05))[1] == "block"
+
+
 def test_block_solve_that_fails_is_done_again_by_the_lu():
     """linear="block" held to 2 iterations (petsc override, both tries) cannot converge:
     every step is then solved by the LU it falls back on, and gives the direct solve's
     answer."""
-    direct = collapsing_column(0.02, 3)
+    direct = collapsing_column(0.02, 3, linear="lu")
     fallback = collapsing_column(0.02, 3, linear="block", petsc={"ksp_max_it": 2})
     assert fallback.fluid.lu_count == 3 and fallback.fluid.robust_count == 3
     assert fallback.fluid.krylov_its == 4
@@ -232,7 +252,7 @@ def test_block_solve_that_stalls_is_done_again_with_ilu1_blocks(monkeypatch):
     from fedem.fluid import coupled
 
     monkeypatch.setitem(coupled.BLOCK_OPTIONS, "ksp_max_it", 2)
-    direct = collapsing_column(0.02, 3)
+    direct = collapsing_column(0.02, 3, linear="lu")
     robust = collapsing_column(0.02, 3, linear="block")
     assert robust.fluid.robust_count == 3 and robust.fluid.lu_count == 0
     speed = np.abs(direct.fluid.u.x.array).max()

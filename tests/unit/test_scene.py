@@ -340,7 +340,7 @@ def test_good_scenes_validate_and_say_what_they_build():
     site = Scene.from_dict(reservoir()).validate()
     m = site.model()
     assert "3-D" in m and "two-phase VOF" in m and "DEM 2 clumps (12 spheres" in m
-    # a 3-D water/air scene solves with the block preconditioner, a 2-D one with an LU
+    # a 3-D water/air scene solves with the block preconditioner, a 2-D one by its size
     assert "Schur block preconditioner" in m and "a new LU each step" in dam.model()
     lu = Scene.from_dict(edit(reservoir(), "numerics.linear_solver", "lu")).validate()
     assert "a new LU each step" in lu.model()
