@@ -20,6 +20,7 @@ wall time at equal error, can be read off.
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -32,6 +33,7 @@ import dam_break as case  # noqa: E402
 
 from benchmarks._common import RESULTS, report  # noqa: E402
 from benchmarks._common import parse as _parse  # noqa: E402
+from fedem.viz import plots  # noqa: E402
 
 CASES = {"martin_moyce": case.LEVELS, "obstacle": case.OBSTACLE_LEVELS}
 FRONT_TIMES = (0.0, 0.02, 0.04, 0.06, 0.08, 0.10, 0.12, 0.14)  # s, side-by-side table
@@ -117,10 +119,6 @@ def side_by_side(row: dict, peer: dict) -> None:
 def obstacle_chart(rows: list[dict], png: Path):
     """Front error against wall time for fedem and its peer, from obstacle rows
     (dicts as in the CSV; "peer" a dict or its JSON, may be empty)."""
-    import json
-
-    from fedem.viz import plots
-
     pts = []
     for r in rows:  # speed_accuracy keeps the last row of each (code, level, cells)
         if r["case"] != "dam_break_obstacle" or str(r.get("stable")) != "True":
@@ -165,8 +163,6 @@ def obstacle(level: str, peer: str | None) -> dict:
         side_by_side(row, row["peer"])
     row = report("dam_break_obstacle", row)
     if MPI.COMM_WORLD.rank == 0:
-        from fedem.viz import plots
-
         obstacle_chart(plots.read_rows(RESULTS / "dam_break_obstacle.csv"),
                        RESULTS / "dam_break_obstacle_speed_accuracy.png")
     return row

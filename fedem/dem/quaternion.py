@@ -2,9 +2,10 @@
 
 Conventions: ``rotate(q, v)`` maps a body-frame vector to the world frame,
 ``v_world = R(q) v_body``; products compose as ``R(a * b) = R(a) R(b)``.
-Kernels are scalar-sized (one quaternion) and inlined by numba into the
-loops that call them; the ``*_s`` forms take and return plain floats, so the
-hot loops allocate nothing.
+Kernels are scalar-sized (one quaternion), plain ``njit`` functions that
+the hot loops call (numba IR inlining was dropped: it tripled the compile
+time); the ``*_s`` forms take and return plain floats, so those loops
+allocate nothing.
 """
 
 from __future__ import annotations
