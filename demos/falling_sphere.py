@@ -30,7 +30,9 @@ images; fine cells only within 0.65 d of the axis; the momentum solved
 component by component (IPCS viscous="laplace"). Measured on 2 ranks at 8
 cells per d (36 053 tets, 348 steps, 426 s): 0.05956 m/s, -5.1 % (axisymmetric
 at 8: -4.3 %); at 12 (115 329 tets, 630 steps, 1 971 s): 0.06163 m/s, -1.8 %
-(axisymmetric at 12: -1.3 %). The strain form gave 0.05952 and 0.06160 m/s.
+(axisymmetric at 12: -1.3 %); at 16 (264 087 tets, 883 steps, 11 232 s in four
+sittings on shared cores, ~10 s a step alone): 0.06257 m/s, -0.34 %. The strain
+form gave 0.05952 and 0.06160 m/s at 8 and 12.
 Run: python demos/falling_sphere.py --level quick|full [--case seed|stokes] [--cells N]
 [--dim 2|3]; it draws v(t) and z(t) to benchmarks/results/falling_sphere_CASE[_3d]_N.png.
 A 3-D run longer than a session: python -m benchmarks.falling_sphere --dim 3 --level c12
