@@ -19,8 +19,11 @@ demo: setup
 # two pytest workers, one per core (a 2-rank test shares them); a file's tests stay
 # on one worker, so that a module's fixture (a table of runs) is computed once; the
 # long validation files first, so that the short unit files fill the end evenly
+# (--no-loadscope-reorder: xdist would otherwise hand out the files with the most
+# tests first, which left the one-test DFG file, a 2-rank run of minutes, to the end)
 test: setup
-	$(PY) -m pytest -q -n 2 --dist loadfile tests/validation tests/mpi tests/unit
+	$(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder --durations=15 \
+		tests/validation tests/mpi tests/unit
 
 lint: setup
 	.venv/bin/ruff check fedem tests demos benchmarks
