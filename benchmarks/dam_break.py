@@ -4,7 +4,7 @@
 relative surge-front error over the reference points with T = t sqrt(2g/a) in
 [0.5, 3]; also volume_drift, cells, steps, wall_s (results/dam_break.csv).
 
---case obstacle, --level half|quick|2x|4x: OpenFOAM's damBreak tutorial geometry
+--case obstacle, --level quarter|half|quick|2x|4x: OpenFOAM's damBreak tutorial geometry
 (demos/dam_break.py says which) to t = 1 s (results/dam_break_obstacle.csv).
 JSON `error` = RMS relative front error against Martin & Moyce (a = 0.1461 m)
 at the reference points with T >= 0.5 before the front reaches the obstacle;
@@ -53,7 +53,7 @@ def _check(ap, a) -> None:
 
 
 def parse(argv=None):
-    """--case, --level (martin_moyce: quick|full; obstacle: quick|2x|4x), --np, --peer."""
+    """--case, --level (martin_moyce: quick|full; obstacle: quarter … 4x), --np, --peer."""
     return _parse("dam_break", None, argv, options=_options, check=_check)
 
 

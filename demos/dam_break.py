@@ -18,14 +18,16 @@ experiment's boundary layer (Re = a sqrt(g a)/nu ~ 4e4) is far thinner than a
 cell, and a no-slip floor at a/h = 12 acts as an unresolved wall friction.
 Run: python demos/dam_break.py --level quick|full
 
-Case "obstacle" (--case obstacle --level half|quick|2x|4x): OpenFOAM's damBreak
+Case "obstacle" (--case obstacle --level quarter|half|quick|2x|4x): OpenFOAM's damBreak
 tutorial (interFoam/laminar/damBreak, interIsoFoam/damBreak; v1912): a tank
 0.584 m x 0.584 m, a water column 0.1461 m wide x 0.292 m high at the left wall
 (n^2 = 2 again, a = 0.1461 m), an obstacle x in [0.292, 0.316] m, 0.048 m high,
 on the floor (blockMeshDict: scale 0.146, x = 2 .. 2.16438, y = 0 .. 0.32876).
 Run to the tutorial's t = 1 s on fedem.mesh.sites.dam_break_tank at about the
 tutorial's 2268 cells (quick), at 2x and 4x refinement of the element size, and
-at half of it (half: the cheap end of the speed-accuracy chart).
+at a half and a quarter of it (the cheap end of the speed-accuracy chart; the
+quarter level has two cells across the column). Time step: fluid CFL 1 with the
+VOF sub-cycled under its own CFL 0.5 (the tutorial: maxCo 10, maxAlphaCo 0.5).
 Reported: cells, steps, wall time, volume drift, alpha bounds and the front
 x(t) (front(), the whole-domain leading edge) until it reaches the obstacle;
 the arrival time is when the front comes within h/2 of the obstacle face. The
@@ -39,8 +41,8 @@ t = 0.152 s; the energy-stable inertia lasts longest. Without backflow
 stabilisation on the open top it stopped at t = 0.37 s: air flowing in at the
 top gained kinetic energy through the convection's boundary term and grew by
 a fixed factor per step however small dt. With fedem.fluid.coupled's backflow
-term (on by default) the quick level runs to t = 1 s (1472 steps; water leaves
-only as splashes over the top, the volume balance closes to 1e-13); BDF2 +
+term (on by default) the quick level runs to t = 1 s (1472 steps at CFL 0.4;
+water leaves only as splashes over the top, the volume balance closes to 1e-13); BDF2 +
 free slip still stops, at t = 0.105 s with gravity_form="interface".
 `stable` and `message` say where a run stopped.
 """
@@ -102,11 +104,15 @@ OBS_COLUMN = (0.1461, 0.292)
 OBS_X0 = sites.DAM_BREAK_TANK["obstacle"][0]
 OBS_T_END = 1.0
 OBS_H0 = 0.0195  # element size of the quick level: ~2300 triangles, as the tutorial's 2268
+# Fluid CFL 1 with the VOF sub-cycled under its own 0.5: the interface moves at
+# most half a cell a sub-step, as under the tutorial's maxAlphaCo 0.5 (its maxCo
+# is 10). Against CFL 0.4 this takes a third of the steps at the same error.
 OBSTACLE_LEVELS = {  # refine: the OpenFOAM peer's mesh, x its 2268 cells
-    "half": {"h": 2 * OBS_H0, "cfl": 0.4, "refine": 0.5},
-    "quick": {"h": OBS_H0, "cfl": 0.4, "refine": 1},
-    "2x": {"h": OBS_H0 / 2, "cfl": 0.4, "refine": 2},
-    "4x": {"h": OBS_H0 / 4, "cfl": 0.4, "refine": 4},
+    "quarter": {"h": 4 * OBS_H0, "cfl": 1.0, "dt_max": 0.01, "refine": 0.25},
+    "half": {"h": 2 * OBS_H0, "cfl": 1.0, "dt_max": 0.01, "refine": 0.5},
+    "quick": {"h": OBS_H0, "cfl": 1.0, "dt_max": 0.01, "refine": 1},
+    "2x": {"h": OBS_H0 / 2, "cfl": 1.0, "dt_max": 0.01, "refine": 2},
+    "4x": {"h": OBS_H0 / 4, "cfl": 1.0, "dt_max": 0.01, "refine": 4},
 }
 OBSTACLE_WALLS = "freeslip"
 OBSTACLE_TOP = "open"
@@ -131,7 +137,7 @@ def run_obstacle(level: str, progress: bool = True, walls: str = OBSTACLE_WALLS,
     conds = [wall(tag=t) for t in OBS_TAGS]
     conds.append(fluid.OpenTop(tag="top") if top == "open" else fluid.FreeSlip(tag="top"))
     tp = TwoPhase(dom, conds, gravity=(0.0, -G),
-                  time_stepping=fluid.TimeStepping(cfl=cfl or p["cfl"], dt_max=2e-3),
+                  time_stepping=fluid.TimeStepping(cfl=cfl or p["cfl"], dt_max=p["dt_max"]),
                   **(OBSTACLE_SCHEME if scheme is None else scheme))
     f = tp.vof.faces
     a, b = OBS_COLUMN
@@ -288,7 +294,8 @@ def main_obstacle(level: str) -> dict:
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", choices=("martin_moyce", "obstacle"), default="martin_moyce")
-    ap.add_argument("--level", default="quick", help="quick|full; obstacle: quick|2x|4x")
+    ap.add_argument("--level", default="quick",
+                    help="quick|full; obstacle: quarter|half|quick|2x|4x")
     ap.add_argument("--png", default=None)
     a = ap.parse_args(argv)
     if a.case == "obstacle":

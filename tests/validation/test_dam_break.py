@@ -109,10 +109,11 @@ def test_dam_break_quick(tmp_path):
 
 def test_dam_break_obstacle_half():
     """OpenFOAM's damBreak (obstacle on the floor) at the half level (646 cells; the
-    benchmark's quick level, the tutorial's ~2400 cells, took 3.5-7 min of the suite
-    and is a benchmark row), the conditions of demos/dam_break.py (OBSTACLE_WALLS,
-    OBSTACLE_TOP, OBSTACLE_SCHEME). Measured: front errors 5.8, 4.8, -3.2 % at T =
-    0.84, 1.19, 1.43; arrival T 1.75 against 1.61; drift at arrival 6e-15.
+    benchmark's quick level, the tutorial's ~2400 cells, is a benchmark row), the
+    conditions and time step of demos/dam_break.py (OBSTACLE_WALLS, OBSTACLE_TOP,
+    OBSTACLE_SCHEME; fluid CFL 1, the VOF sub-cycled). Measured: 214 steps, front
+    errors 4.3, 4.0, -0.5 % at T = 0.84, 1.19, 1.43; arrival T 1.66 against 1.61;
+    drift at arrival 4e-15, balance at the end 3e-14.
 
     Physics: water volume to 1e-12 (drift when the front reaches the obstacle; at the
     end the balance with the open top's outflow: splashes leave the tank), alpha within
