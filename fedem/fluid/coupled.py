@@ -66,9 +66,9 @@ step fails (SolverDivergedError: the run stops with its last checkpoint).
 The default, ``linear="auto"``, takes the block solve in 3-D and, in 2-D, from
 AUTO_BLOCK_MIN unknowns. Measured on the 2-D dam breaks (MUMPS on OpenBLAS),
 whole runs: the obstacle case at 3k unknowns took the same time either way;
-Martin & Moyce at 23k took 1.7x less with the block solve, at 91k 2.1x less,
-the front position the same to 4e-9. Below the threshold an LU is as fast
-and exact.
+Martin & Moyce at 23k took 1.6x less with the block solve (14 s against 22 s),
+at 91k 1.9x less (93 s against 177 s), the front position the same to 4e-9.
+Below the threshold an LU is as fast and exact.
 
 Boundary conditions: NoSlip, FreeSlip on axis-aligned planes (normal
 component fixed), VelocityInlet (its value at t^n+1 each step; water/air
