@@ -106,7 +106,8 @@ OBS_T_END = 1.0
 OBS_H0 = 0.0195  # element size of the quick level: ~2300 triangles, as the tutorial's 2268
 # Fluid CFL 1 with the VOF sub-cycled under its own 0.5: the interface moves at
 # most half a cell a sub-step, as under the tutorial's maxAlphaCo 0.5 (its maxCo
-# is 10). Against CFL 0.4 this takes a third of the steps at the same error.
+# is 10). Against CFL 0.4 (dt_max 2 ms) it takes a third of the steps, front errors
+# 3.4-5.2 % against 4.7-5.5 % (README).
 OBSTACLE_LEVELS = {  # refine: the OpenFOAM peer's mesh, x its 2268 cells
     "quarter": {"h": 4 * OBS_H0, "cfl": 1.0, "dt_max": 0.01, "refine": 0.25},
     "half": {"h": 2 * OBS_H0, "cfl": 1.0, "dt_max": 0.01, "refine": 0.5},
