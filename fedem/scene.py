@@ -477,12 +477,10 @@ class Scene:
         """The monolithic solve of a water/air run: numerics.linear_solver, "auto"
         resolved where the scene decides it ("block" in 3-D without reuse_lu, "lu" with
         reuse_lu); a 2-D "auto" stays, for the solver to pick by its unknowns."""
+        from .fluid.coupled import resolve_linear
+
         n = self.numerics
-        if n.linear_solver != "auto":
-            return n.linear_solver
-        if n.reuse_lu:
-            return "lu"
-        return "block" if self.gdim == 3 else "auto"
+        return resolve_linear(n.linear_solver, self.gdim, n.reuse_lu)
 
     def convection(self) -> str:
         """The IPCS convection form of a one-phase run: numerics.convection, "auto"

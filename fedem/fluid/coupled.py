@@ -136,6 +136,21 @@ LINEAR = ("auto", "lu", "block")
 # linear="auto": the block solve from this many unknowns (and always in 3-D), an LU below
 # (module docstring)
 AUTO_BLOCK_MIN = 10_000
+
+
+def resolve_linear(linear: str, gdim: int, reuse_lu: int, unknowns: int | None = None) -> str:
+    """linear="auto" resolved: "lu" whenever reuse_lu keeps an LU, else "block" in 3-D
+    and from AUTO_BLOCK_MIN global unknowns, "lu" below; "auto" again while the
+    unknowns are not known yet (a 2-D scene before its mesh). Other values pass."""
+    if linear != "auto":
+        return linear
+    if reuse_lu:
+        return "lu"
+    if gdim == 3:
+        return "block"
+    if unknowns is None:
+        return "auto"
+    return "block" if unknowns >= AUTO_BLOCK_MIN else "lu"
 # the largest system (unknowns) a failed block solve is redone by an LU: the 3-D landslide
 # site's 267k took > 10 min and 5 GB a rank in MUMPS; above it the run stops instead
 LU_FALLBACK_MAX = 100_000
@@ -387,9 +402,7 @@ class CoupledNS:
         prefix = f"fedem_ns{CoupledNS._count}_"
         self.A = dfx.fem_petsc.create_matrix(self.a_form)
         self.b = dfx.fem_petsc.create_vector(self.L_form)
-        if self.linear == "auto":
-            big = self.A.getSize()[0] >= AUTO_BLOCK_MIN
-            self.linear = "block" if (self.gdim == 3 or big) and not self.reuse_lu else "lu"
+        self.linear = resolve_linear(self.linear, self.gdim, self.reuse_lu, self.A.getSize()[0])
         base = REUSE_OPTIONS if self.reuse_lu else LU_OPTIONS
         self._split = None  # linear="block": the velocity and pressure rows
         if self.linear == "block":
