@@ -78,8 +78,7 @@ def one(scheme: str, ratio: float, cfl: float, beta: float | None, cells_per_a: 
         grad_div: float = 0.1) -> dict:
     """One dam break to T_END: stable or not, and where it stopped."""
     kw, wall = SCHEMES[scheme]
-    if "grad_div" not in kw and grad_div != 0.1:
-        kw = {**kw, "grad_div": grad_div}
+    kw = {"grad_div": grad_div, **kw}  # a scheme's own constant stays (the ipcs one has none)
     dom = mesh.tank((case.L_TANK, case.H_TANK), A / cells_per_a)
     conds = [wall(tag=t) for t in ("left", "right", "bottom", "top")]
     tp = TwoPhase(dom, conds, gravity=(0.0, -G), phases=Phases(rho_air=1000.0 / ratio),
@@ -97,7 +96,7 @@ def one(scheme: str, ratio: float, cfl: float, beta: float | None, cells_per_a: 
     bounded = st["alpha_min"] >= -1e-3 and st["alpha_max"] <= 1 + 1e-3
     ok = not msg and bool(np.isfinite(Z)) and (Z > 1.5 or ratio == 1) and bounded
     return {"scheme": scheme, "ratio": ratio, "cfl": cfl, "beta": beta,
-            "cells_per_a": cells_per_a, "grad_div": kw.get("grad_div", 0.1), "stable": ok,
+            "cells_per_a": cells_per_a, "grad_div": kw["grad_div"], "stable": ok,
             "alpha_min": st["alpha_min"], "alpha_max": st["alpha_max"],
             "T_reached": round(tp.t * case.T_SCALE, 3), "Z": round(Z, 3),
             "steps": tp.fluid.step_count, "wall_s": round(time.perf_counter() - tic, 2),

@@ -108,12 +108,10 @@ OBS_H0 = 0.0195  # element size of the quick level: ~2300 triangles, as the tuto
 # most half a cell a sub-step, as under the tutorial's maxAlphaCo 0.5 (its maxCo
 # is 10). Against CFL 0.4 (dt_max 2 ms) it takes a third of the steps, front errors
 # 3.4-5.2 % against 4.7-5.5 % (README).
+OBS_STEPPING = {"cfl": 1.0, "dt_max": 0.01}  # dt_max in s
 OBSTACLE_LEVELS = {  # refine: the OpenFOAM peer's mesh, x its 2268 cells
-    "quarter": {"h": 4 * OBS_H0, "cfl": 1.0, "dt_max": 0.01, "refine": 0.25},
-    "half": {"h": 2 * OBS_H0, "cfl": 1.0, "dt_max": 0.01, "refine": 0.5},
-    "quick": {"h": OBS_H0, "cfl": 1.0, "dt_max": 0.01, "refine": 1},
-    "2x": {"h": OBS_H0 / 2, "cfl": 1.0, "dt_max": 0.01, "refine": 2},
-    "4x": {"h": OBS_H0 / 4, "cfl": 1.0, "dt_max": 0.01, "refine": 4},
+    name: {"h": OBS_H0 / r, "refine": r, **OBS_STEPPING}
+    for name, r in (("quarter", 0.25), ("half", 0.5), ("quick", 1), ("2x", 2), ("4x", 4))
 }
 OBSTACLE_WALLS = "freeslip"
 OBSTACLE_TOP = "open"
