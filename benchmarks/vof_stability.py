@@ -53,12 +53,18 @@ SCHEMES = {  # name: (TwoPhase keywords, wall condition)
     "coupled bdf2 no grad-div, slip": ({"grad_div": 0.0}, fluid.FreeSlip),
     "coupled bdf2 grad-div 0.1, no-slip": ({}, fluid.NoSlip),
     "coupled energy grad-div 0.1, no-slip": ({"inertia": "energy"}, fluid.NoSlip),
+    # momentum convected by the VOF's own mass flux (fedem.vof.mass_flux)
+    "coupled consistent grad-div 0.1, slip": ({"inertia": "consistent"}, fluid.FreeSlip),
+    "coupled consistent grad-div 0.1, no-slip": ({"inertia": "consistent"}, fluid.NoSlip),
+    "coupled consistent no grad-div, slip": ({"inertia": "consistent", "grad_div": 0.0},
+                                             fluid.FreeSlip),
     # gravity on the interface (fedem.vof.potential): exact still water, less robust here
     "coupled bdf2, interface gravity, slip": ({"gravity_form": "interface"}, fluid.FreeSlip),
     "ipcs variable pressure, slip": ({"solver": "ipcs", "pressure": "variable"},
                                      fluid.FreeSlip),
 }
 DEFAULT = next(iter(SCHEMES))
+CONSISTENT = "coupled consistent grad-div 0.1, slip"
 CFLS = (0.1, 0.25, 0.4, 0.5, 1.0, 2.0)
 GRAD_DIV = (0.1, 0.3)  # the default c, and a stronger one
 # a run: (scheme, density ratio, CFL, THINC beta, cells per a, grad-div c)
@@ -68,6 +74,7 @@ LEVELS = {
         [(DEFAULT, r, c, 2.5, 8, 0.1) for r in (1, 10, 100, 1000) for c in CFLS]
         + [(DEFAULT, 1000, c, 2.5, n, g) for g in GRAD_DIV for n in (8, 12, 24)
            for c in CFLS[1:]]
+        + [(CONSISTENT, 1000, c, 2.5, n, 0.1) for n in (8, 12, 24) for c in CFLS[1:]]
         + [(DEFAULT, 1000, 0.5, b, 8, 0.1) for b in (None, 1.5, 2.5, 4.0)]
         + [(s, 1000, 0.5, 2.5, 8, 0.1) for s in SCHEMES]))},
 }
@@ -137,21 +144,24 @@ def plot(rows, path: Path) -> None:
     main_rows = [r for r in rows if _is_main(r)]
     ratios = sorted({r["ratio"] for r in main_rows})
     cfls = sorted({r["cfl"] for r in main_rows})
-    res_rows = [r for r in rows if r["scheme"] == DEFAULT and r["beta"] == 2.5
+    res_rows = [r for r in rows if r["scheme"] in (DEFAULT, CONSISTENT) and r["beta"] == 2.5
                 and r["ratio"] == 1000 and r["cfl"] != 0.1]
-    res_keys = sorted({(r["grad_div"], r["cells_per_a"]) for r in res_rows})
+    short = {DEFAULT: "bdf2", CONSISTENT: "consistent"}
+    res_keys = sorted({(short[r["scheme"]], r["grad_div"], r["cells_per_a"])
+                       for r in res_rows})
     res_cfls = sorted({r["cfl"] for r in res_rows})
     variants = [r for r in rows if not (r["scheme"] == DEFAULT and r["beta"] == 2.5)
-                and r["cells_per_a"] == 8]
+                and r["cells_per_a"] == 8 and r["cfl"] == 0.5 and r["ratio"] == 1000]
     fig, (a1, a2, a3) = plt.subplots(
         1, 3, figsize=(15, 3.9),
         gridspec_kw={"width_ratios": (max(len(cfls), 1), max(len(res_cfls), 1), 2.2)})
     grid(a1, [(r["cfl"], r["ratio"], r) for r in main_rows], cfls, ratios,
          [f"{x:g}" for x in ratios], "default (BDF2, grad-div c = 0.1, THINC 2.5), a/h = 8")
     a1.set_ylabel("density ratio")
-    grid(a2, [(r["cfl"], (r["grad_div"], r["cells_per_a"]), r) for r in res_rows], res_cfls,
-         res_keys, [f"a/h {n}, c {g:g}" for g, n in res_keys],
-         "ratio 1000: resolution and grad-div c")
+    grid(a2, [(r["cfl"], (short[r["scheme"]], r["grad_div"], r["cells_per_a"]), r)
+              for r in res_rows], res_cfls,
+         res_keys, [f"{s} a/h {n}, c {g:g}" for s, g, n in res_keys],
+         "ratio 1000: inertia, resolution and grad-div c")
     labels = [r["scheme"] if r["beta"] == 2.5 else f"default, THINC beta {r['beta']}"
               for r in variants]
     for i, r in enumerate(variants):

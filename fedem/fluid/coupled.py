@@ -16,7 +16,15 @@ mixture of the VOF), and div u = 0. Two inertia forms:
   BDF2/Temam form leaves [rho] (u.n) |u|^2/2 on every facet where the density
   jumps. It is stable where the default is not (no-slip walls in the dam
   break) but its second term brakes every newly wetted cell; the front then
-  lags by ~20 % (see fedem.vof.two_phase).
+  lags by ~20 % (see fedem.vof.two_phase);
+- consistent (``rho_n`` and ``mass_flux`` given): the same BDF1 form with the
+  skew-symmetric convection carried by m, the VOF's own mass flux in RT1
+  (fedem.vof.mass_flux), instead of rho u^n. As div m = -(rho^n+1 - rho^n)/dt
+  cell by cell, the brake (rho^n+1 - rho^n)/(2 dt) u cancels (div m)/2 u
+  exactly and the form is rho^n (u - u^n)/dt + (m . grad) u: momentum moves
+  with the water the VOF moves. Energy-stable like the energy form, without
+  its lag: the Martin & Moyce dam break at ratio 1000 holds to CFL 2 at a/h =
+  24 (the BDF2 default stops at 0.5), with no-slip walls, and without grad-div.
 
 The grad-div term ``grad_div`` * rho h^2/dt (div u, div v) is consistent (zero
 for a divergence-free field) and makes the P2 velocity nearly divergence-free
@@ -164,6 +172,9 @@ class CoupledNS:
     time_stepping: TimeStepping; petsc: options of the linear solve (default LU);
     rho_n: a Function holding the previous step's density: switches to the
     energy-stable BDF1 inertia for variable density (see the module docstring);
+    mass_flux: with rho_n, an RT1 Function m (kg/s per m^(gdim-1)) whose divergence is
+    -(rho - rho_n)/dt cell by cell (fedem.vof.mass_flux): the energy-stable form then
+    convects with m instead of rho u^n (the "consistent" inertia, module docstring);
     grad_div: c of the grad-div term c rho h^2/dt (div u, div v) (0 = off);
     penalty: implicit forcing with ``term(u, v, rho, dt, mu)`` (as in IPCS), acting on u;
     rho_gravity: the density of the gravity term if not rho (kg/m^3; a coefficient);
@@ -202,8 +213,11 @@ class CoupledNS:
                  time_stepping: TimeStepping | None = None, petsc=None, degree=2,
                  rho_n=None, grad_div: float = 0.0, penalty=None, gravity_potential=None,
                  backflow: float = 0.5, rho_gravity=None, reuse_lu: int = 0,
-                 linear: str = "auto"):
+                 linear: str = "auto", mass_flux=None):
         msh = domain.mesh
+        if mass_flux is not None and rho_n is None:
+            raise ValueError("mass_flux (the consistent inertia) needs rho_n")
+        self.mass_flux = mass_flux  # RT1 Function: momentum moves with the VOF's mass
         if int(reuse_lu) != reuse_lu or reuse_lu < 0:
             raise ValueError(f"reuse_lu must be an integer >= 0, got {reuse_lu!r}")
         if linear not in LINEAR:
@@ -346,9 +360,13 @@ class CoupledNS:
             # rho (u.grad)u + rho/2 div(u) u leaves [rho] (u.n) |u|^2/2 on every facet)
             rn = self.rho_n
             inertia = (rn / dt * ufl.dot(u - self.u_n, v)
-                       + 0.5 * (rho - rn) / dt * ufl.dot(u, v)
-                       + 0.5 * rho * (ufl.dot(ufl.grad(u) * self.u_n, v)
-                                      - ufl.dot(ufl.grad(v) * self.u_n, u)))
+                       + 0.5 * (rho - rn) / dt * ufl.dot(u, v))
+            if self.mass_flux is None:
+                inertia += 0.5 * rho * (ufl.dot(ufl.grad(u) * self.u_n, v)
+                                        - ufl.dot(ufl.grad(v) * self.u_n, u))
+            else:  # the consistent inertia: the mass flux of the VOF
+                m = self.mass_flux
+                inertia += 0.5 * (ufl.dot(ufl.grad(u) * m, v) - ufl.dot(ufl.grad(v) * m, u))
         hc = ufl.CellDiameter(self.msh)
         x = ufl.SpatialCoordinate(self.msh)
         gx = ufl.dot(self.g, x)
@@ -369,7 +387,10 @@ class CoupledNS:
         u_adv = self.u_n if self.rho_n is not None else u_e
         for tid, _ in self.open:
             if self.rho_n is not None:  # the boundary part of the skew form
-                F += 0.5 * rho * ufl.dot(self.u_n, n) * ufl.dot(u, v) * wr * ds(tid)
+                if self.mass_flux is None:
+                    F += 0.5 * rho * ufl.dot(self.u_n, n) * ufl.dot(u, v) * wr * ds(tid)
+                else:
+                    F += 0.5 * ufl.dot(self.mass_flux, n) * ufl.dot(u, v) * wr * ds(tid)
             # backflow: the convection lets inflow bring rho (u.n)|u|^2/2 of kinetic energy
             # in through a traction boundary; cancel it where u.n < 0 (see the docstring)
             if self.backflow:

@@ -127,6 +127,9 @@ class Advection:
         self.counters = Counters()
         self.t = 0.0
         self.volume0 = 0.0
+        # track_transport(): (water, volume) per facet moved by the last advance
+        self.transport = None
+        self._stage_water = None
 
     # --- state ---------------------------------------------------------------------
     def _boundary_values(self, inflow: dict, default: float):
@@ -221,6 +224,8 @@ class Advection:
                + np.bincount(cb, fb, minlength=nc))
         out = a - (dt * net) * self._inv_V
         ob = fb[self._cb_owned]
+        if self.transport is not None:  # this stage's water flux per facet (m^3/s)
+            self._stage_water = np.concatenate([flux, fb])
         return out, float(-ob[ob < 0.0].sum()), float(ob[ob > 0.0].sum())
 
     def _limit(self, a, F, dt, af, sel, cells, r) -> None:
@@ -305,16 +310,24 @@ class Advection:
         a = self.cell_values()
         timed = callable(flux)
         Ff = None if timed else self._flux(flux, t0)
+        if self.transport is not None:
+            water, volume = self.transport
+            water[:] = 0.0
+            volume[:] = 0.0
         for k in range(n):
             ts = t0 + k * h
             stage_t = (ts, ts + h, ts + 0.5 * h)
             F0, F1, F2 = ((self._flux(flux, s) for s in stage_t) if timed else (Ff, Ff, Ff))
             ab = [self._inflow(s) for s in stage_t]
+            # alpha^k+1 = alpha^k - h div(f0/6 + f1/6 + 2 f2/3): the step's facet transport
             b1, i0, o0 = self._euler(a, F0, h, ab[0])
+            self._transport(F0, h / 6.0)
             a1 = self._scatter(b1)
             b2, i1, o1 = self._euler(a1, F1, h, ab[1])
+            self._transport(F1, h / 6.0)
             a2 = self._scatter(0.75 * a + 0.25 * b2)
             b3, i2, o2 = self._euler(a2, F2, h, ab[2])
+            self._transport(F2, 2.0 * h / 3.0)
             a = (1.0 / 3.0) * a + (2.0 / 3.0) * b3
             c.inflow += h * (i0 / 6.0 + i1 / 6.0 + 2.0 * i2 / 3.0)
             c.outflow += h * (o0 / 6.0 + o1 / 6.0 + 2.0 * o2 / 3.0)
@@ -332,6 +345,21 @@ class Advection:
         self.t = t0 + dt
         c.wall_s += time.perf_counter() - tic
         return {"substeps": n, "dt_sub": h, "cfl": cfl}
+
+    def track_transport(self) -> None:
+        """From now on each :meth:`advance` leaves in ``transport`` the (water, volume)
+        arrays (nf,): the water and the total volume (m^3; m^2 in planar 2-D) that
+        crossed each facet from cells[:, 0] to cells[:, 1] (outward on the boundary)
+        during the step, so that V_c (alpha^n+1 - alpha^n) = -sum_f water (owned cells,
+        without clipping). fedem.vof.mass_flux turns them into a mass flux."""
+        nf = len(self.faces.area)
+        self.transport = (np.zeros(nf), np.zeros(nf))
+
+    def _transport(self, F: np.ndarray, w: float) -> None:
+        if self.transport is not None:
+            water, volume = self.transport
+            water += w * self._stage_water
+            volume += w * F
 
     def _clip(self, a: np.ndarray) -> np.ndarray:
         """Clip owned alpha to [0, 1] and give the clipped volume back to interface cells

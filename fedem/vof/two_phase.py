@@ -65,7 +65,12 @@ jumps through the convection; with grad-div (defect ~2e-3) it runs and the
 front follows the experiment. The energy-stable inertia
 (``inertia="energy"``, see fedem.fluid.coupled) is stable on no-slip walls as
 well but brakes every newly wetted cell by (rho^n+1 - rho^n)/(2 dt) u and
-lags the front by ~20 % at T = 3.
+lags the front by ~20 % at T = 3. The consistent inertia (``inertia="consistent"``)
+removes that brake by convecting momentum with the mass flux the VOF step moved
+(fedem.vof.mass_flux): stable to CFL 2 at ratio 1000 on every mesh of the map,
+no-slip walls included; its front leads Martin & Moyce by 14.0 % (a/h 12) and
+14.7 % (a/h 24) RMS, converged, where BDF2's 9.8 % and 12.5 % still grow with
+refinement toward it (benchmarks.dam_break).
 """
 
 from __future__ import annotations
@@ -84,6 +89,7 @@ from ..fluid.ipcs import IPCS, TimeStepping
 from . import fluxes
 from .advection import DEFAULT_SHARPENING, Advection
 from .conservative import ConservativeFluxes
+from .mass_flux import MassFlux
 from .potential import InterfacePotential
 from .sharpening import THINC
 
@@ -146,8 +152,10 @@ class TwoPhase:
     alpha_inflow: {tag: alpha} for inflow boundaries (default air);
     solver: "coupled" (monolithic, default) or "ipcs" (splitting; unstable at
     large density ratios, kept for the stability map) with pressure "variable"
-    or "constant" (rho_min = rho_air); inertia: "bdf2" or "energy" (default bdf2,
-    energy with a penalty) and grad_div (c of c rho h^2/dt (div u, div v)) for the coupled solver;
+    or "constant" (rho_min = rho_air); inertia: "bdf2", "energy" or "consistent"
+    (the energy form convected by the VOF's mass flux, fedem.vof.mass_flux; planar
+    and 3-D meshes) (default bdf2, energy with a penalty) and grad_div (c of
+    c rho h^2/dt (div u, div v)) for the coupled solver;
     petsc: linear-solver option overrides; penalty: the implicit body forcing
     of fedem.coupling (fedem.coupling.Penalty), handed to the fluid solver: the
     VOF is then advected with the penalised velocity and gravity acts inside bodies on
@@ -182,8 +190,15 @@ class TwoPhase:
         V0 = self.vof.V
         if inertia is None:  # bodies in the free surface need the energy form (docstring)
             inertia = "energy" if penalty is not None else "bdf2"
-        if inertia not in ("bdf2", "energy"):
-            raise ValueError(f"inertia must be 'bdf2' or 'energy', got {inertia!r}")
+        if inertia not in ("bdf2", "energy", "consistent"):
+            raise ValueError(f"inertia must be 'bdf2', 'energy' or 'consistent', "
+                             f"got {inertia!r}")
+        self.mass_flux = None  # "consistent": the VOF's mass flux (fedem.vof.mass_flux)
+        if inertia == "consistent":
+            if solver != "coupled":
+                raise ValueError("inertia='consistent' needs the coupled solver")
+            self.mass_flux = MassFlux(self.vof.faces)
+            self.vof.track_transport()
         self.rho = fem.Function(V0, name="rho")
         self.rho_n = fem.Function(V0)  # rho of the previous step (energy-stable inertia)
         self.mu = fem.Function(V0, name="mu")
@@ -207,7 +222,9 @@ class TwoPhase:
         if solver == "coupled":
             self.fluid = CoupledNS(domain, conditions, rho=self.rho, mu=self.mu,
                                    gravity=gravity, time_stepping=time_stepping, petsc=petsc,
-                                   rho_n=self.rho_n if inertia == "energy" else None,
+                                   rho_n=None if inertia == "bdf2" else self.rho_n,
+                                   mass_flux=None if self.mass_flux is None
+                                   else self.mass_flux.m,
                                    grad_div=grad_div, penalty=penalty,
                                    gravity_potential=None if self.potential is None else
                                    (self.potential.phi, phases.rho_air),
@@ -311,6 +328,9 @@ class TwoPhase:
         F = self.fluxes(fluxes.from_function(self.vof.faces, f.u))
         t2 = time.perf_counter()
         info = self.vof.advance(F, dt, t=f.t)
+        if self.mass_flux is not None:
+            ph = self.phases
+            self.mass_flux.set(*self.vof.transport, dt, ph.rho_water, ph.rho_air)
         self.rho_n.x.array[:] = self.rho.x.array
         self._update_materials()
         t3 = time.perf_counter()
