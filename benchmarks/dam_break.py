@@ -3,6 +3,8 @@
 --case martin_moyce (default), --level quick|full: JSON `error` = RMS of the
 relative surge-front error over the reference points with T = t sqrt(2g/a) in
 [0.5, 3]; also volume_drift, cells, steps, wall_s (results/dam_break.csv).
+--inertia consistent|energy, --walls noslip and --cfl C run another scheme, a
+series of its own in the CSV and the chart (the default: bdf2, freeslip, CFL 0.4).
 
 --case obstacle, --level quarter|half|quick|2x|4x: OpenFOAM's damBreak tutorial geometry
 (demos/dam_break.py says which) to t = 1 s (results/dam_break_obstacle.csv).
@@ -41,6 +43,12 @@ FRONT_TIMES = (0.0, 0.02, 0.04, 0.06, 0.08, 0.10, 0.12, 0.14)  # s, side-by-side
 
 def _options(ap) -> None:
     ap.add_argument("--case", choices=list(CASES), default="martin_moyce")
+    ap.add_argument("--inertia", choices=["bdf2", "energy", "consistent"], default="bdf2",
+                    help="martin_moyce: the TwoPhase inertia (default bdf2)")
+    ap.add_argument("--walls", choices=["freeslip", "noslip"], default="freeslip",
+                    help="martin_moyce: floor and side walls (default freeslip)")
+    ap.add_argument("--cfl", type=float, default=None,
+                    help="martin_moyce: fluid CFL instead of the level's 0.4")
     ap.add_argument("--peer", choices=["openfoam"], default=None,
                     help="obstacle case: also run this code on its own tutorial")
 
@@ -50,6 +58,11 @@ def _check(ap, a) -> None:
         ap.error(f"--level for --case {a.case} must be one of {list(CASES[a.case])}")
     if a.peer and a.case != "obstacle":
         ap.error("--peer runs with --case obstacle only")
+    if a.case == "obstacle" and (a.inertia != "bdf2" or a.walls != "freeslip" or a.cfl):
+        ap.error("--inertia, --walls and --cfl are for --case martin_moyce (the obstacle "
+                 "levels take theirs from demos/dam_break.py)")
+    if a.cfl is not None and not a.cfl > 0.0:
+        ap.error(f"--cfl must be > 0, got {a.cfl}")
 
 
 def parse(argv=None):
@@ -57,16 +70,25 @@ def parse(argv=None):
     return _parse("dam_break", None, argv, options=_options, check=_check)
 
 
-def martin_moyce(level: str) -> dict:
-    res = case.run(level, progress=False)
+def martin_moyce(level: str, inertia: str = "bdf2", walls: str = "freeslip",
+                 cfl: float | None = None) -> dict:
+    """A Martin & Moyce row. The default scheme (BDF2, free slip, the level's CFL)
+    is case "dam_break"; any other is its own series, "dam_break <inertia>[, <walls>]
+    [, CFL c]", with its own picture."""
+    res = case.run(level, progress=False, inertia=inertia, walls=walls, cfl=cfl)
     err = case.errors(res)
     p = case.LEVELS[level]
-    png = RESULTS / f"dam_break_{level}.png"
+    variant = [x for x, d in ((inertia, "bdf2"), (walls, "freeslip")) if x != d]
+    variant += [f"CFL {cfl:g}"] if cfl else []
+    name = "dam_break" + (" " + ", ".join(variant) if variant else "")
+    tag = "_".join(v.replace(" ", "") for v in variant)
+    png = RESULTS / f"dam_break_{level}{'_' + tag if tag else ''}.png"
     if MPI.COMM_WORLD.rank == 0:
         RESULTS.mkdir(parents=True, exist_ok=True)
         case.plot(res, png)
     return report("dam_break", {
-        "case": "dam_break", "level": level,
+        "case": name, "level": level, "inertia": inertia, "walls": walls,
+        "cfl": cfl or p["cfl"],
         "resolution": f"a/h={p['cells_per_a']} ({res['cells']} cells)",
         "dofs": res["dofs"], "steps": res["steps"], "wall_s": round(res["wall_s"], 2),
         "error": err["rms"], "reference": "Martin & Moyce 1952, n^2 = 2, a = 2.25 in (table)",
@@ -148,7 +170,8 @@ def obstacle(level: str, peer: str | None) -> dict:
         "ok": bool(res["stable"] and err <= 0.20 and abs(res["balance"]) < 1e-12),
         "stable": res["stable"], "message": res["message"], "t_end": case.OBS_T_END,
         "t_reached": res["t_reached"], "walls": res["walls"], "top": res["top"],
-        "scheme": case.OBSTACLE_SCHEME, "volume_drift": res["volume_drift"],
+        "scheme": {**case.OBSTACLE_SCHEME, **case.OBS_STEPPING},
+        "volume_drift": res["volume_drift"],
         "volume_drift_arrival": res["drift_arrival"], "volume_balance": res["balance"],
         "outflow": res["outflow"],
         "alpha_min": res["alpha_min"], "alpha_max": res["alpha_max"],
@@ -171,7 +194,7 @@ def obstacle(level: str, peer: str | None) -> dict:
 def main(argv=None) -> dict:
     a = parse(argv)
     if a.case == "martin_moyce":
-        return martin_moyce(a.level)
+        return martin_moyce(a.level, a.inertia, a.walls, a.cfl)
     return obstacle(a.level, a.peer)
 
 

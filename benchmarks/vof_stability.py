@@ -4,9 +4,9 @@ The Martin & Moyce dam break to the end of its error window, T = t sqrt(2g/a)
 = 3 (the front then runs as a thin tongue towards the far wall), swept over
 CFL (0.1 - 2) x density ratio (1 - 1000: water 1000 kg/m^3 over air 1000/ratio)
 at a/h = 8 with the default scheme; over CFL x resolution (a/h = 8, 12, 24) x
-the grad-div constant c (0.1, the default, and 0.3) at ratio 1000; over the
-THINC strength beta (none, 1.5, 2.5, 4) and the alternative fluid schemes at
-ratio 1000, CFL 0.5, a/h = 8.
+the grad-div constant c (0.1, the default, and 0.3) at ratio 1000, and the same
+for the consistent inertia (c = 0.1); over the THINC strength beta (none, 1.5,
+2.5, 4) and the alternative fluid schemes at ratio 1000, CFL 0.5, a/h = 8.
 A run is stable when it reaches T = 3 with finite fields, alpha within
 [-1e-3, 1 + 1e-3] and, for density ratios above 1, the front ahead of
 Z = 1.5 (the collapse happened; at ratio 1 nothing drives it); otherwise the
@@ -24,7 +24,11 @@ at a/h = 24 (the next CFL of the sweep fails: 1, 1, 0.5); c = 0.3 holds up to
 CFL 2, 1 and 0.5, for about a quarter more solve time. Density ratios up to
 100 hold at every CFL up to 2 (a/h = 8). Outside, the velocity grows by a
 fixed factor a step whatever dt (dt falls to dt_min) and the run stops with a
-message naming step, time and CFL.
+message naming step, time and CFL. The consistent inertia (fedem.vof.mass_flux:
+energy-stable, its convection carried by the VOF's mass flux) holds at every
+CFL up to 2 on every mesh (15 of 15 runs; 61 steps at a/h = 24, CFL 2), with
+no-slip walls and without grad-div too, at about the BDF2 step's cost; its
+front at T = 3 is 4.09-4.25 against BDF2's 3.83-4.03 (it does not brake).
 """
 
 from __future__ import annotations

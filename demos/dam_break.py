@@ -26,24 +26,32 @@ on the floor (blockMeshDict: scale 0.146, x = 2 .. 2.16438, y = 0 .. 0.32876).
 Run to the tutorial's t = 1 s on fedem.mesh.sites.dam_break_tank at about the
 tutorial's 2268 cells (quick), at 2x and 4x refinement of the element size, and
 at a half and a quarter of it (the cheap end of the speed-accuracy chart; the
-quarter level has two cells across the column). Time step: fluid CFL 1 with the
-VOF sub-cycled under its own CFL 0.5 (the tutorial: maxCo 10, maxAlphaCo 0.5).
+quarter level has two cells across the column). Scheme: the consistent inertia
+(fedem.vof.mass_flux: momentum moved by the VOF's mass flux, energy-stable and
+without the energy form's brake on newly wetted cells) at fluid CFL 4 (dt_max
+0.05 s), the VOF sub-cycled under its own CFL 1 (the tutorial: maxCo 10,
+maxAlphaCo 0.5; our SSP-RK3 keeps alpha bounded up to 1, and 0.5 gave the same
+front to 3 digits at the quarter level for 1.5x the wall time).
 Reported: cells, steps, wall time, volume drift, alpha bounds and the front
 x(t) (front(), the whole-domain leading edge) until it reaches the obstacle;
 the arrival time is when the front comes within h/2 of the obstacle face. The
 front before the obstacle is compared with Martin & Moyce (a = 0.1461 m).
-Conditions: free-slip walls (obstacle faces included), fluid.OpenTop at the
-top (the tutorial's open atmosphere), the energy-stable inertia of
-fedem.fluid.coupled. Tried first, quick level: the tutorial's no-slip walls
-with the default BDF2 inertia diverge at t = 0.160 s (open or closed top), just
-after the front reaches the obstacle (t = 0.133 s); free slip + BDF2 at
-t = 0.152 s; the energy-stable inertia lasts longest. Without backflow
-stabilisation on the open top it stopped at t = 0.37 s: air flowing in at the
-top gained kinetic energy through the convection's boundary term and grew by
-a fixed factor per step however small dt. With fedem.fluid.coupled's backflow
-term (on by default) the quick level runs to t = 1 s (1472 steps at CFL 0.4;
-water leaves only as splashes over the top, the volume balance closes to 1e-13); BDF2 +
-free slip still stops, at t = 0.105 s with gravity_form="interface".
+Conditions: free-slip walls (obstacle faces included), fluid.OpenTop at the top
+(the tutorial's open atmosphere). The energy-stable inertia at CFL 1 (the
+levels' scheme before this one) gave front errors of 3.4-5.9 %, lower than the
+consistent inertia's 8-17 %, because its brake on newly wetted cells slows a
+front that leads the experiment (the gate); the consistent fronts converge to
+interIsoFoam's (16.5 against 16.3 % at 2x; README). Tried first, quick level,
+CFL 0.4: the tutorial's no-slip walls with the default BDF2 inertia diverge at
+t = 0.160 s (open or closed top), just after the front reaches the obstacle (t
+= 0.133 s); free slip + BDF2 at t = 0.152 s; the energy-stable inertia lasts
+longest. Without backflow stabilisation on the open top it stopped at t = 0.37
+s: air flowing in at the top gained kinetic energy through the convection's
+boundary term and grew by a fixed factor per step however small dt. With
+fedem.fluid.coupled's backflow term (on by default) the quick level runs to t =
+1 s (1472 steps at CFL 0.4; water leaves only as splashes over the top, the
+volume balance closes to 1e-13); BDF2 + free slip still stops, at t = 0.105 s
+with gravity_form="interface".
 `stable` and `message` say where a run stopped.
 """
 
@@ -104,18 +112,18 @@ OBS_COLUMN = (0.1461, 0.292)
 OBS_X0 = sites.DAM_BREAK_TANK["obstacle"][0]
 OBS_T_END = 1.0
 OBS_H0 = 0.0195  # element size of the quick level: ~2300 triangles, as the tutorial's 2268
-# Fluid CFL 1 with the VOF sub-cycled under its own 0.5: the interface moves at
-# most half a cell a sub-step, as under the tutorial's maxAlphaCo 0.5 (its maxCo
-# is 10). Against CFL 0.4 (dt_max 2 ms) it takes a third of the steps, front errors
-# 3.4-5.2 % against 4.7-5.5 % (README).
-OBS_STEPPING = {"cfl": 1.0, "dt_max": 0.01}  # dt_max in s
+# Fluid CFL 4 (the consistent inertia is energy-stable, the implicit solve has no
+# CFL limit); the VOF sub-cycles under its own CFL (OBSTACLE_SCHEME). Measured at
+# CFL 2 (dt_max 0.02 s): front errors 4.1, 9.0, 13.9 % (quarter, half, quick)
+# against 8.3, 7.6, 14.2 % at CFL 4, for twice the steps.
+OBS_STEPPING = {"cfl": 4.0, "dt_max": 0.05}  # dt_max in s
 OBSTACLE_LEVELS = {  # refine: the OpenFOAM peer's mesh, x its 2268 cells
     name: {"h": OBS_H0 / r, "refine": r, **OBS_STEPPING}
     for name, r in (("quarter", 0.25), ("half", 0.5), ("quick", 1), ("2x", 2), ("4x", 4))
 }
 OBSTACLE_WALLS = "freeslip"
 OBSTACLE_TOP = "open"
-OBSTACLE_SCHEME: dict = {"inertia": "energy"}
+OBSTACLE_SCHEME: dict = {"inertia": "consistent", "vof_cfl": 1.0}
 OBS_TAGS = ("left", "right", "bottom", "obstacle_left", "obstacle_top", "obstacle_right")
 
 
@@ -197,13 +205,20 @@ def obstacle_front(res: dict) -> dict:
     return {"T": Tr[keep], "Z_ref": Zr[keep], "Z": Z, "rel": (Z - Zr[keep]) / Zr[keep]}
 
 
-def run(level: str, progress: bool = True, snapshots=(0.5, 1.5, 2.5)) -> dict:
+def run(level: str, progress: bool = True, snapshots=(0.5, 1.5, 2.5), inertia: str = "bdf2",
+        walls: str = "freeslip", cfl: float | None = None) -> dict:
+    """Martin & Moyce at a level of LEVELS: T, Z = x/a of the front, the water at the
+    snapshot T, cells, steps, wall time (s), volume drift, alpha bounds. inertia: the
+    TwoPhase inertia ("bdf2", the default; "energy"; "consistent"); walls: "freeslip"
+    (default) or "noslip" on the floor and the side walls (the lid stays free-slip);
+    cfl overrides the level's fluid CFL."""
     p = LEVELS[level]
     h = A / p["cells_per_a"]
     dom = mesh.tank((L_TANK, H_TANK), h)
-    conds = [fluid.FreeSlip(tag=t) for t in ("left", "right", "bottom", "top")]
-    tp = TwoPhase(dom, conds, gravity=(0.0, -G),
-                  time_stepping=fluid.TimeStepping(cfl=p["cfl"], dt_max=1e-3))
+    wall = {"noslip": fluid.NoSlip, "freeslip": fluid.FreeSlip}[walls]
+    conds = [wall(tag=t) for t in ("left", "right", "bottom")] + [fluid.FreeSlip(tag="top")]
+    tp = TwoPhase(dom, conds, gravity=(0.0, -G), inertia=inertia,
+                  time_stepping=fluid.TimeStepping(cfl=cfl or p["cfl"], dt_max=1e-3))
     f = tp.vof.faces
     tp.set_initial(measures.cell_fractions(f, lambda x, y: (x < A) & (y < 2 * A)))
     T, Z, shots = [0.0], [front(tp) / A], {}

@@ -83,7 +83,7 @@ MODES = ("3d", "planar", "axisymmetric")
 LINEAR_SOLVERS = ("auto", "lu", "block")  # numerics.linear_solver
 CONVECTIONS = ("auto", "skew", "advective")  # numerics.convection
 GRAVITY_FORMS = ("auto", "volume", "interface")  # numerics.gravity_form
-INERTIAS = ("auto", "bdf2", "energy")  # numerics.inertia
+INERTIAS = ("auto", "bdf2", "energy", "consistent")  # numerics.inertia
 FIELDS = ("u", "p", "alpha", "beta")
 PETSC_GROUPS = ("momentum", "pressure", "correction")
 MIN_CELLS_PER_DIAMETER = 4.0
@@ -272,8 +272,10 @@ class Numerics:
     inlet, skew otherwise; fedem.fluid.ipcs); gravity_form: water/air scenes, "volume"
     (rho g in every cell), "interface" (gravity on the interface potential) or "auto"
     (interface with a velocity inlet, volume otherwise; fedem.vof.two_phase); inertia:
-    water/air scenes, "bdf2", "energy" (energy-stable BDF1) or "auto" (energy with
-    bodies or a velocity inlet, bdf2 otherwise; fedem.vof.two_phase)."""
+    water/air scenes, "bdf2", "energy" (energy-stable BDF1), "consistent" (the energy
+    form convected by the VOF's mass flux: stable to CFL 2 at density ratio 1000;
+    planar and 3-D) or "auto" (energy with bodies or a velocity inlet, bdf2 otherwise;
+    fedem.vof.two_phase)."""
 
     degree: int = 2
     vof_sharpening: float = 2.5
@@ -547,7 +549,8 @@ class Scene:
         if self.two_phase:  # fedem.vof.two_phase runs the monolithic solver
             from .fluid.coupled import AUTO_BLOCK_MIN
 
-            inertia = {"energy": "energy-stable BDF1", "bdf2": "BDF2"}[self.inertia()]
+            inertia = {"energy": "energy-stable BDF1", "bdf2": "BDF2",
+                       "consistent": "mass-consistent BDF1"}[self.inertia()]
             lu = {"block": "FGMRES on a Schur block preconditioner",
                   "auto": (f"a new LU each step below {AUTO_BLOCK_MIN} unknowns, FGMRES on "
                            "a Schur block preconditioner above"),
@@ -1231,6 +1234,9 @@ def _check_settings(scene: Scene, geo: Geometry) -> None:
             raise SceneError(f"numerics.{key}", f"must be one of {values}, got {v!r}")
         if v != "auto" and not applies:
             raise SceneError(f"numerics.{key}", f"applies to {only}")
+    if n.inertia == "consistent" and scene.domain.mode == "axisymmetric":
+        raise SceneError("numerics.inertia", "'consistent' is for planar and 3-D domains "
+                         "(the axisymmetric VOF's volumes are revolved); use 'energy'")
     if n.linear_solver == "block" and n.reuse_lu:
         raise SceneError("numerics.linear_solver", "'block' keeps no LU: set "
                          "numerics.reuse_lu = 0 or linear_solver = 'lu'")

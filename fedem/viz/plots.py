@@ -163,7 +163,9 @@ def speed_accuracy(sources, out_png, *, targets: dict | None = None, title: str 
     refs = sorted({r.get("reference", "") for r in drawn} - {""})
     ax.set_xlabel("wall time (s)")
     ax.set_ylabel("relative error against the reference")
-    ax.set_title(title or f"speed vs accuracy: {', '.join(cases)}", fontsize=11)
+    # several series name themselves in the legend; the title keeps to one line
+    auto = cases[0] if len(cases) == 1 else cases[0].split()[0] + " (series in the legend)"
+    ax.set_title(title or f"speed vs accuracy: {auto}", fontsize=11)
     if refs:
         fig.text(0.5, 0.005, "reference: " + "; ".join(refs), ha="center", va="bottom",
                  fontsize=8)

@@ -1,5 +1,6 @@
-"""The OpenFOAM dam-break peer's mesh scaling and the obstacle speed-accuracy chart
-(pure Python: neither OpenFOAM nor a fedem run is needed)."""
+"""The OpenFOAM dam-break peer's mesh scaling, the obstacle speed-accuracy chart and
+the dam-break benchmark's option checks (pure Python: neither OpenFOAM nor a fedem
+run is needed)."""
 
 import json
 import sys
@@ -41,3 +42,15 @@ def test_obstacle_chart_draws_both_codes_and_skips_stopped_runs(tmp_path):
     lines = {ln.get_gid(): ln for ln in fig.axes[0].get_lines() if ln.get_gid()}
     assert sorted(lines["series:fedem"].get_xdata()) == [139.0, 1401.0]
     assert list(lines["series:OpenFOAM interIsoFoam"].get_ydata()) == [0.193]
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--case", "obstacle", "--inertia", "consistent"], "for --case martin_moyce"),
+    (["--case", "obstacle", "--peer", "openfoam", "--cfl", "2"], "for --case martin_moyce"),
+    (["--cfl", "0"], "--cfl must be > 0"),
+    (["--level", "quick", "--peer", "openfoam"], "--peer runs with --case obstacle only"),
+])
+def test_dam_break_options_that_do_not_apply_are_refused(argv, words, capsys):
+    with pytest.raises(SystemExit) as e:
+        dam_break.parse(argv)
+    assert e.value.code == 2 and words in capsys.readouterr().err
