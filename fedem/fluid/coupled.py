@@ -172,7 +172,7 @@ class CoupledNS:
     time_stepping: TimeStepping; petsc: options of the linear solve (default LU);
     rho_n: a Function holding the previous step's density: switches to the
     energy-stable BDF1 inertia for variable density (see the module docstring);
-    mass_flux: with rho_n, an RT1 Function m (kg/s per m^(gdim-1)) whose divergence is
+    mass_flux: with rho_n, an RT1 Function m (kg/(m^2 s)) whose divergence is
     -(rho - rho_n)/dt cell by cell (fedem.vof.mass_flux): the energy-stable form then
     convects with m instead of rho u^n (the "consistent" inertia, module docstring);
     grad_div: c of the grad-div term c rho h^2/dt (div u, div v) (0 = off);

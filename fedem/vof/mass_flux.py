@@ -34,9 +34,10 @@ from .. import _dolfinx as dfx
 
 
 class MassFlux:
-    """m (kg/(m^2 s) . m^(gdim-1) per facet: the mass flux) in RT1 on the mesh of
-    ``faces`` (fedem.vof.faces.Faces); :meth:`set` from face water and volume
-    transports over a step."""
+    """m, a mass flux density (kg/(m^2 s)) in RT1 on the mesh of ``faces``
+    (fedem.vof.faces.Faces), whose flux through each facet is the mass per second
+    (kg/s; per metre of depth in planar 2-D) that the VOF moved through it;
+    :meth:`set` from the facet water and volume transports of a step."""
 
     def __init__(self, faces):
         if faces.axisymmetric:
@@ -50,12 +51,13 @@ class MassFlux:
         msh.topology.create_connectivity(tdim, tdim - 1)
         c2f = msh.topology.connectivity(tdim, tdim - 1)
         layout = self.V.dofmap.dof_layout
-        cd = dfx.cell_dofs(self.V)
+        # the RT dof of each facet, through cells[:, 0]: its local facet index there
+        # (simplices: tdim + 1 facets a cell) and that facet's one dof
         c0 = faces.cells[:, 0]
-        self.dof = np.empty(len(faces.facet), dtype=np.int64)
-        for j, (f, c) in enumerate(zip(faces.facet, c0, strict=True)):
-            lf = int(np.flatnonzero(c2f.links(c) == f)[0])
-            self.dof[j] = cd[c, layout.entity_dofs(tdim - 1, lf)[0]]
+        local = c2f.array.reshape(-1, tdim + 1)[c0] == faces.facet[:, None]
+        lf = np.argmax(local, axis=1)
+        entity = np.array([layout.entity_dofs(tdim - 1, i)[0] for i in range(tdim + 1)])
+        self.dof = dfx.cell_dofs(self.V)[c0, entity[lf]].astype(np.int64)
         # dof per unit flux from cells[:, 0] to cells[:, 1]: interpolate e_k, whose
         # flux through f is area n_k; take the k with the largest |n_k| per facet
         gdim = faces.gdim
