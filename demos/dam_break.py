@@ -121,6 +121,7 @@ OBSTACLE_LEVELS = {  # refine: the OpenFOAM peer's mesh, x its 2268 cells
     name: {"h": OBS_H0 / r, "refine": r, **OBS_STEPPING}
     for name, r in (("quarter", 0.25), ("half", 0.5), ("quick", 1), ("2x", 2), ("4x", 4))
 }
+WALLS = {"noslip": fluid.NoSlip, "freeslip": fluid.FreeSlip}  # walls= of run, run_obstacle
 OBSTACLE_WALLS = "freeslip"
 OBSTACLE_TOP = "open"
 OBSTACLE_SCHEME: dict = {"inertia": "consistent", "vof_cfl": 1.0}
@@ -140,7 +141,7 @@ def run_obstacle(level: str, progress: bool = True, walls: str = OBSTACLE_WALLS,
 
     p = OBSTACLE_LEVELS[level]
     dom = sites.dam_break_tank(p["h"], column=OBS_COLUMN)
-    wall = {"noslip": fluid.NoSlip, "freeslip": fluid.FreeSlip}[walls]
+    wall = WALLS[walls]
     conds = [wall(tag=t) for t in OBS_TAGS]
     conds.append(fluid.OpenTop(tag="top") if top == "open" else fluid.FreeSlip(tag="top"))
     tp = TwoPhase(dom, conds, gravity=(0.0, -G),
@@ -215,7 +216,7 @@ def run(level: str, progress: bool = True, snapshots=(0.5, 1.5, 2.5), inertia: s
     p = LEVELS[level]
     h = A / p["cells_per_a"]
     dom = mesh.tank((L_TANK, H_TANK), h)
-    wall = {"noslip": fluid.NoSlip, "freeslip": fluid.FreeSlip}[walls]
+    wall = WALLS[walls]
     conds = [wall(tag=t) for t in ("left", "right", "bottom")] + [fluid.FreeSlip(tag="top")]
     tp = TwoPhase(dom, conds, gravity=(0.0, -G), inertia=inertia,
                   time_stepping=fluid.TimeStepping(cfl=cfl or p["cfl"], dt_max=1e-3))

@@ -129,7 +129,6 @@ class Advection:
         self.volume0 = 0.0
         # track_transport(): (water, volume) per facet moved by the last advance
         self.transport = None
-        self._stage_water = None
 
     # --- state ---------------------------------------------------------------------
     def _boundary_values(self, inflow: dict, default: float):
@@ -205,8 +204,9 @@ class Advection:
 
     # --- one forward-Euler stage ---------------------------------------------------
     def _euler(self, a: np.ndarray, F: np.ndarray, dt: float, ab: np.ndarray):
-        """alpha after one limited forward-Euler step (owned cells exact), and the
-        boundary inflow/outflow water volumes of this rank's owned cells."""
+        """alpha after one limited forward-Euler step (owned cells exact), the
+        boundary inflow/outflow water volumes of this rank's owned cells, and the
+        stage's water flux per facet (m^3/s): (interior, boundary) arrays."""
         f = self.faces
         ni, nc = self._ni, f.n_cells
         c0, c1, cb = self._c0, self._c1, self._cb
@@ -224,9 +224,7 @@ class Advection:
                + np.bincount(cb, fb, minlength=nc))
         out = a - (dt * net) * self._inv_V
         ob = fb[self._cb_owned]
-        if self.transport is not None:  # this stage's water flux per facet (m^3/s)
-            self._stage_water = np.concatenate([flux, fb])
-        return out, float(-ob[ob < 0.0].sum()), float(ob[ob > 0.0].sum())
+        return out, float(-ob[ob < 0.0].sum()), float(ob[ob > 0.0].sum()), (flux, fb)
 
     def _limit(self, a, F, dt, af, sel, cells, r) -> None:
         """Scale the sharpened face values af[sel] of each upwind cell so that in this
@@ -320,14 +318,14 @@ class Advection:
             F0, F1, F2 = ((self._flux(flux, s) for s in stage_t) if timed else (Ff, Ff, Ff))
             ab = [self._inflow(s) for s in stage_t]
             # alpha^k+1 = alpha^k - h div(f0/6 + f1/6 + 2 f2/3): the step's facet transport
-            b1, i0, o0 = self._euler(a, F0, h, ab[0])
-            self._transport(F0, h / 6.0)
+            b1, i0, o0, w0 = self._euler(a, F0, h, ab[0])
+            self._transport(F0, w0, h / 6.0)
             a1 = self._scatter(b1)
-            b2, i1, o1 = self._euler(a1, F1, h, ab[1])
-            self._transport(F1, h / 6.0)
+            b2, i1, o1, w1 = self._euler(a1, F1, h, ab[1])
+            self._transport(F1, w1, h / 6.0)
             a2 = self._scatter(0.75 * a + 0.25 * b2)
-            b3, i2, o2 = self._euler(a2, F2, h, ab[2])
-            self._transport(F2, 2.0 * h / 3.0)
+            b3, i2, o2, w2 = self._euler(a2, F2, h, ab[2])
+            self._transport(F2, w2, 2.0 * h / 3.0)
             a = (1.0 / 3.0) * a + (2.0 / 3.0) * b3
             c.inflow += h * (i0 / 6.0 + i1 / 6.0 + 2.0 * i2 / 3.0)
             c.outflow += h * (o0 / 6.0 + o1 / 6.0 + 2.0 * o2 / 3.0)
@@ -355,10 +353,12 @@ class Advection:
         nf = len(self.faces.area)
         self.transport = (np.zeros(nf), np.zeros(nf))
 
-    def _transport(self, F: np.ndarray, w: float) -> None:
+    def _transport(self, F: np.ndarray, stage_water: tuple, w: float) -> None:
+        """Add w times a stage's volume fluxes F and water fluxes (interior, boundary)."""
         if self.transport is not None:
             water, volume = self.transport
-            water += w * self._stage_water
+            water[: self._ni] += w * stage_water[0]
+            water[self._ni:] += w * stage_water[1]
             volume += w * F
 
     def _clip(self, a: np.ndarray) -> np.ndarray:

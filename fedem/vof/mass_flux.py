@@ -28,6 +28,7 @@ Planar 2-D and 3-D meshes (the axisymmetric VOF volumes are revolved).
 from __future__ import annotations
 
 import numpy as np
+import ufl
 from dolfinx import fem
 
 from .. import _dolfinx as dfx
@@ -71,6 +72,7 @@ class MassFlux:
             flux = faces.planar_area[pick] * faces.normal[pick, axis]
             self.scale[pick] = self.m.x.array[self.dof[pick]] / flux
         self.m.x.array[:] = 0.0
+        self._div_form = None  # defect(): int_K div m, built on first use
 
     def set(self, water: np.ndarray, volume: np.ndarray, dt: float,
             rho_water: float, rho_air: float) -> None:
@@ -78,6 +80,17 @@ class MassFlux:
         volume (volume) that crossed each facet from cells[:, 0] to cells[:, 1]
         (outward on the boundary) during dt (s); densities kg/m^3."""
         rate = (rho_air * volume + (rho_water - rho_air) * water) / dt
-        x = self.m.x.array
-        x[:] = 0.0
-        x[self.dof] = self.scale * rate
+        # the other dofs (facets between two ghost cells) stay 0 from __init__
+        self.m.x.array[self.dof] = self.scale * rate
+
+    def defect(self, rho, rho_n, dt: float) -> np.ndarray:
+        """int_K div m dx + |K| (rho - rho_n)/dt (kg/s; per metre in planar 2-D) on the
+        owned cells, for DG0 densities rho, rho_n (Functions) and the step dt (s):
+        zero to round-off after a consistent step (the check of the module docstring)."""
+        if self._div_form is None:
+            q = ufl.TestFunction(rho.function_space)
+            self._div_form = dfx.form(ufl.div(self.m) * q * ufl.dx)
+        f = self.faces
+        dof = f.dof[: f.n_owned]
+        div = dfx.fem_petsc.assemble_vector(self._div_form).array[dof]
+        return div + (rho.x.array[dof] - rho_n.x.array[dof]) * f.volume[: f.n_owned] / dt

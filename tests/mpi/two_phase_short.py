@@ -8,14 +8,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import ufl
 from mpi4py import MPI
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "demos"))
 
 import dam_break as case  # noqa: E402
 
-from fedem import _dolfinx as dfx  # noqa: E402
 from fedem import diagnostics, fluid, mesh  # noqa: E402
 from fedem.vof import measures  # noqa: E402
 from fedem.vof.two_phase import TwoPhase  # noqa: E402
@@ -32,14 +30,11 @@ a0 = measures.cell_fractions(f, lambda x, y: (x < A) & (y < 2 * A))
 tp.set_initial(a0)
 no = f.n_owned
 residual = 0.0
-if inertia == "consistent":
-    div_m = dfx.form(ufl.div(tp.mass_flux.m) * ufl.TestFunction(tp.vof.V) * ufl.dx)
 for _ in range(steps):
     tp.step()
     if inertia == "consistent":
-        d = dfx.fem_petsc.assemble_vector(div_m).array[f.dof[:no]]
-        drho = tp.rho.x.array[f.dof[:no]] - tp.rho_n.x.array[f.dof[:no]]
-        residual = max(residual, float(np.abs(d + drho * f.volume[:no] / 5e-4).max(initial=0)))
+        d = tp.mass_flux.defect(tp.rho, tp.rho_n, 5e-4)
+        residual = max(residual, float(np.abs(d).max(initial=0.0)))
 s = tp.vof.stats()
 a = tp.vof.cell_values()
 out = {"ranks": MPI.COMM_WORLD.size, "volume": s["volume"], "drift": s["drift"],

@@ -52,9 +52,9 @@ def test_consistent_step_moves_the_density_with_the_mass_flux():
     for _ in range(30):
         tp.step()
         no = f.n_owned
-        d = _cell_divergence(tp.mass_flux.m, tp.vof.V)[f.dof[:no]]
-        r = -(tp.rho.x.array[f.dof[:no]] - tp.rho_n.x.array[f.dof[:no]]) * f.volume[:no] / 1e-3
-        worst, scale = max(worst, np.abs(d - r).max()), max(scale, np.abs(r).max())
+        r = (tp.rho.x.array[f.dof[:no]] - tp.rho_n.x.array[f.dof[:no]]) * f.volume[:no] / 1e-3
+        d = tp.mass_flux.defect(tp.rho, tp.rho_n, 1e-3)
+        worst, scale = max(worst, np.abs(d).max()), max(scale, np.abs(r).max())
         top = max(top, np.abs(tp.vof.transport[1][f.n_interior:]).max())
     print("worst residual", worst, "of", scale, "largest boundary volume flux", top)
     assert top > 0.0  # air crossed the open top: boundary facets carry mass flux
