@@ -59,7 +59,7 @@ from dolfinx import fem
 
 from .. import _dolfinx as dfx
 from .. import diagnostics
-from ..dem._jit import njit
+from .._jit import njit
 
 #: default subdivision depth of cut cells (a tetrahedron becomes up to 8^depth leaves);
 #: chosen from the error/cost table of benchmarks.projection (module docstring)

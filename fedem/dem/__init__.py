@@ -1,6 +1,6 @@
 """Discrete elements: rigid multi-sphere clumps with Hertz-Mindlin contacts.
 
-Numba kernels over plain arrays (flags in :mod:`fedem.dem._jit`); no
+Numba kernels over plain arrays (flags in :mod:`fedem._jit`); no
 dolfinx, ufl or fedem.mesh imports: walls are (vertices, faces) arrays or
 any object with ``.vertices`` and ``.faces`` (fedem.mesh's ``Walls``).
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import njit
+from .._jit import njit
 from .quaternion import quat_from_matrix, quat_matrix, quat_mul
 
 #: Gauss-Legendre rule exact for the polynomials of the collinear path.

@@ -51,7 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import njit, pnjit, prange
+from .._jit import njit, pnjit, prange
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
 #: relative margin on |d|^2 > (r_i + r_j)^2 that skips the square root, far above round-off

@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit, pnjit, prange
+from .._jit import njit, pnjit, prange
 from .contact import pair_forces
 from .quaternion import cos_sin, quat_mul_s, quat_normalize_s, quat_rows
 from .walls import place_walls, wall_forces

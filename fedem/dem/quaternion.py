@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from .._jit import njit
 
 
 @njit

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import njit, pnjit, prange
+from .._jit import njit, pnjit, prange
 from .walls import closest_on_face_s
 
 

@@ -34,7 +34,8 @@ import math
 import numba
 import numpy as np
 
-from . import _jit, integrate, search
+from .. import _jit
+from . import integrate, search
 from .clumps import ClumpSet, sphere, two_sphere
 from .contact import Material, mix
 from .walls import (

@@ -37,7 +37,7 @@ import math
 
 import numpy as np
 
-from ._jit import pnjit, prange
+from .._jit import pnjit, prange
 from .clumps import Template, from_spheres
 from .walls import closest_on_triangle_s
 

@@ -47,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import njit, pnjit, prange
+from .._jit import njit, pnjit, prange
 from .contact import contact_force
 from .quaternion import quat_mul_s, quat_normalize_s, quat_rows
 

@@ -61,8 +61,9 @@ import numpy as np
 from dolfinx import fem
 
 from .. import _dolfinx as dfx
-from .. import diagnostics
+from .. import _jit, diagnostics
 from . import faces as facesmod
+from . import stage
 from .sharpening import THINC, Reconstruction
 
 DEFAULT_SHARPENING = THINC()
@@ -108,6 +109,8 @@ class Advection:
         msh = getattr(domain, "mesh", domain)
         self.domain, self.mesh, self.comm = domain, msh, msh.comm
         self.faces = facesmod.build(domain, facet_quadrature)
+        _jit.warm("VOF", stage.warm_up)  # a cold cache: one process compiles, the others wait
+        stage.warm_up()  # load the kernels now, not in the first time step
         self.V = dfx.function_space(msh, "DG", 0)
         self.alpha = fem.Function(self.V, name="alpha")
         self._tmp = fem.Function(self.V)
@@ -124,6 +127,7 @@ class Advection:
         self._cb = f.cells[self._ni:, 0].copy()
         self._cb_owned = self._cb < f.n_owned
         self._inv_V = 1.0 / f.volume
+        self._no_rec, self._ones = np.zeros(f.n_cells, dtype=np.int8), np.ones(f.n_cells)
         self.counters = Counters()
         self.t = 0.0
         self.volume0 = 0.0
@@ -206,77 +210,36 @@ class Advection:
     def _euler(self, a: np.ndarray, F: np.ndarray, dt: float, ab: np.ndarray):
         """alpha after one limited forward-Euler step (owned cells exact), the
         boundary inflow/outflow water volumes of this rank's owned cells, and the
-        stage's water flux per facet (m^3/s): (interior, boundary) arrays."""
+        stage's water flux per facet (m^3/s): (interior, boundary) arrays.
+
+        The face values, the outflow limiter (see the module docstring; only
+        reconstructed cells need it: a cell whose outgoing facets all carry its
+        own value satisfies both bounds when its CFL is <= 1) and the update are
+        the compiled loops of fedem.vof.stage; in parallel the limiter's scales
+        of ghost cells come from their owners (one scatter each)."""
         f = self.faces
-        ni, nc = self._ni, f.n_cells
+        ni, no = self._ni, f.n_owned
         c0, c1, cb = self._c0, self._c1, self._cb
-        FI, FB = F[:ni], F[ni:]
-        back = FI < 0.0
-        up = np.where(back, c1, c0)
-        af = a[up]
+        af = np.empty(ni)
         if self._rec is not None:
-            sel, cells, r = self._rec.face_values(a, up, back, af)
-            self.counters.reconstructed += len(cells)
-            self._limit(a, F, dt, af, sel, cells, r)
-        flux = FI * af
-        fb = FB * np.where(FB > 0.0, a[cb], ab)
-        net = (np.bincount(c0, flux, minlength=nc) - np.bincount(c1, flux, minlength=nc)
-               + np.bincount(cb, fb, minlength=nc))
-        out = a - (dt * net) * self._inv_V
-        ob = fb[self._cb_owned]
-        return out, float(-ob[ob < 0.0].sum()), float(ob[ob > 0.0].sum()), (flux, fb)
-
-    def _limit(self, a, F, dt, af, sel, cells, r) -> None:
-        """Scale the sharpened face values af[sel] of each upwind cell so that in this
-        stage no more water (dt sum_out |F| a_f <= V a) and no more air
-        (dt sum_out |F| (1 - a_f) <= V (1 - a)) leaves it than it holds.
-
-        Only reconstructed cells need it: a cell whose outgoing facets all carry
-        its own value satisfies both bounds when its CFL is <= 1. Its outflow
-        boundary facets (cell value) count too. In parallel the scales of ghost
-        cells come from their owners (one scatter each)."""
-        f = self.faces
-        ni, nc, no = self._ni, f.n_cells, f.n_owned
-        m = len(cells)
-        q = np.abs(F[:ni][sel])
-        if m == 0 and self.comm.size == 1:
-            return
-        W = np.bincount(r, q * af[sel], minlength=m).astype(np.float64, copy=False)
-        A = np.bincount(r, q * (1.0 - af[sel]), minlength=m).astype(np.float64, copy=False)
-        if self._nb:
-            FB = F[ni:]
-            row = np.full(nc, -1, dtype=np.int64)
-            row[cells] = np.arange(m)
-            rb = row[self._cb]
-            k = (rb >= 0) & (FB > 0.0)
-            if k.any():
-                ac = a[self._cb[k]]
-                W += np.bincount(rb[k], FB[k] * ac, minlength=m)
-                A += np.bincount(rb[k], FB[k] * (1.0 - ac), minlength=m)
-        V, ac = f.volume[cells], a[cells]
-        water, air = V * np.maximum(ac, 0.0), V * np.maximum(1.0 - ac, 0.0)
-        W *= dt
-        A *= dt
-        sw = np.where(W > water, water / np.where(W > 0.0, W, 1.0), 1.0)
-        sa = np.where(A > air, air / np.where(A > 0.0, A, 1.0), 1.0)
-        self.counters.limited += int(np.count_nonzero(((sw < 1.0) | (sa < 1.0)) & (cells < no)))
-        if self.comm.size > 1:
-            full = np.ones(nc)
-            full[cells] = sw
-            sw = self._scatter(full)[cells]
-            full[:] = 1.0
-            full[cells] = sa
-            sa = self._scatter(full)[cells]
-        elif not ((sw < 1.0).any() or (sa < 1.0).any()):
-            return
-        s_w, s_a = sw[r], sa[r]
-        v = af[sel]
-        v = np.where(s_w < 1.0, v * s_w, v)
-        af[sel] = np.where(s_a < 1.0, 1.0 - (1.0 - v) * s_a, v)
+            rec = self._rec.rec
+            self.counters.reconstructed += self._rec.face_values(a, F[:ni], af)
+            sw, sa = np.empty(f.n_cells), np.empty(f.n_cells)
+            self.counters.limited += stage.outflow_scales(a, F, c0, c1, cb, af, rec, f.volume,
+                                                          dt, no, sw, sa)
+            if self.comm.size > 1:
+                sw, sa = self._scatter(sw), self._scatter(sa)
+        else:  # plain upwind: nothing reconstructed, nothing to limit
+            rec, sw, sa = self._no_rec, self._ones, self._ones
+            np.take(a, np.where(F[:ni] < 0.0, c1, c0), out=af)
+        out, flux, fb = np.empty(f.n_cells), np.empty(ni), np.empty(self._nb)
+        inflow, outflow = stage.divergence_update(a, F, dt, c0, c1, cb, af, rec, sw, sa, ab,
+                                                  self._inv_V, no, out, flux, fb)
+        return out, inflow, outflow, (flux, fb)
 
     def _flux(self, flux, t: float) -> np.ndarray:
         F = flux(t) if callable(flux) else flux
-        F = np.asarray(F, dtype=np.float64)
+        F = np.ascontiguousarray(F, dtype=np.float64)
         if F.shape != self.faces.area.shape:
             raise ValueError(f"face fluxes must have shape {self.faces.area.shape}, got {F.shape}")
         return F

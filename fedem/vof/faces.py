@@ -5,7 +5,7 @@ cell: the two adjacent cells (``cells[:, 1] == -1`` on the domain
 boundary), the facet measure and the unit normal oriented from cell 0 to
 cell 1 (outward on the boundary), Gauss points on the facet, and per local
 cell (owned first, then ghosts) its volume, centroid and vertices. A step of
-the VOF scheme is then vectorised numpy (``np.bincount``) over these arrays.
+the VOF scheme then loops over these arrays (compiled: :mod:`fedem.vof.stage`).
 
 Axisymmetric meshes (``domain.axisymmetric``: x[0] = r, x[1] = z, the axis
 r = 0): ``volume`` and ``area`` are the revolved measures, 2 pi int_K r dA

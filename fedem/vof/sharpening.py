@@ -62,6 +62,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import stage
 from .faces import TET4, TRI7, Faces, P1Average
 
 
@@ -87,7 +88,8 @@ NEWTON_STEPS_REVOLVED = 6
 
 
 class Reconstruction:
-    """A :class:`THINC` bound to a mesh: face values of the upwind cells."""
+    """A :class:`THINC` bound to a mesh: face values of the upwind cells (the loops
+    compiled in :mod:`fedem.vof.stage`; the geometry arrays built here, once)."""
 
     def __init__(self, params: THINC, faces: Faces, p1: P1Average):
         self.params, self.faces, self.p1 = params, faces, p1
@@ -95,15 +97,16 @@ class Reconstruction:
         self.h = (math.factorial(d) * faces.planar_volume) ** (1.0 / d)
         self._inv_h = 1.0 / self.h
         self.bary, self.qw = TRI7 if d == 2 else TET4
-        # axisymmetric: per-cell (nc, nq) and per-interior-facet (ni, nq) weights w_q r_q,
-        # normalised; None on planar meshes, whose code path stays the shared rule
-        self._cell_w = self._facet_w = None
+        # quadrature weights, one shared row on planar meshes; axisymmetric: per cell
+        # (nc, nq) and per interior facet (ni, nq) the weights w_q r_q, normalised
+        self.cell_w, self.facet_w = self.qw[None, :], faces.weights[None, :]
         if faces.axisymmetric:
             rq = self.bary @ faces.vertices[:, :, 0].T  # (nq, nc)
             cw = self.qw[:, None] * rq
-            self._cell_w = np.ascontiguousarray((cw / cw.sum(axis=0)).T)
+            self.cell_w = np.ascontiguousarray((cw / cw.sum(axis=0)).T)
             fw = faces.weights[None, :] * faces.points[: faces.n_interior, :, 0]
-            self._facet_w = fw / fw.sum(axis=1)[:, None]
+            self.facet_w = np.ascontiguousarray(fw / fw.sum(axis=1)[:, None])
+        self.iterations = NEWTON_STEPS_REVOLVED if faces.axisymmetric else NEWTON_STEPS
         # geometry relative to the cell centroid in cell lengths, once:
         # vertices (nc, nv, gdim) and interior-facet Gauss points seen from either cell
         # (ni, 2, nq, gdim)
@@ -112,7 +115,12 @@ class Reconstruction:
         pts = faces.points[:ni]
         rp = [(pts - faces.centroid[faces.cells[:ni, k]][:, None])
               * self._inv_h[faces.cells[:ni, k]][:, None, None] for k in (0, 1)]
-        self._rp = np.stack(rp, axis=1)
+        self._rp = np.ascontiguousarray(np.stack(rp, axis=1))
+        self._c0 = faces.cells[:ni, 0].copy()
+        self._c1 = faces.cells[:ni, 1].copy()
+        nc = faces.n_cells
+        self.rec = np.zeros(nc, dtype=np.int8)  # per stage: 1 on reconstructed cells
+        self.normal, self.d = np.zeros((nc, d)), np.zeros(nc)
 
     def solve_d(self, cells: np.ndarray, n: np.ndarray, a: np.ndarray,
                 iterations: int | None = None) -> np.ndarray:
@@ -128,93 +136,37 @@ class Reconstruction:
         after three); conservation and bounds do not depend on it. Default
         iterations: NEWTON_STEPS, NEWTON_STEPS_REVOLVED on axisymmetric faces.
         """
-        if iterations is None:
-            iterations = NEWTON_STEPS if self._cell_w is None else NEWTON_STEPS_REVOLVED
-        B = self.params.beta
-        s, smin, smax = self._projections(cells, n)
-        D = B * _d_uniform(smin, smax, a, B)  # work with D = beta d
-        Bs = B * s
-        hw = 0.5 * self.qw if self._cell_w is None else 0.5 * self._cell_w[cells]
-        c = 0.5 - a
-        for _ in range(iterations):
-            z = np.tanh(Bs + D[:, None])
-            G = _wsum(z, hw) + c
-            slope = 0.5 - _wsum(z * z, hw)  # dG/dD = sum_q w_q (1 - z_q^2) / 2
-            step = G / np.maximum(slope, 1e-300)
-            np.minimum(step, B, out=step)
-            np.maximum(step, -B, out=step)
-            D -= step
-        return D / B
+        out = np.empty(len(cells))
+        stage.solve_d(np.asarray(cells, dtype=np.int64), np.ascontiguousarray(n, dtype=float),
+                      np.asarray(a, dtype=float), self._rv, self.bary, self.cell_w,
+                      float(self.params.beta), int(iterations or self.iterations), out)
+        return out
 
     def _projections(self, cells, n):
         """s_q = n.(x_q - x_c)/h_c at the cell quadrature points (m, nq), and the
         min/max of s over the cell's vertices."""
         sv = _dot(self._rv[cells], n)
-        cols = [sv[:, k] for k in range(sv.shape[1])]
-        lo, hi = cols[0].copy(), cols[0].copy()
-        for col in cols[1:]:  # faster than min/max over a short axis
-            np.minimum(lo, col, out=lo)
-            np.maximum(hi, col, out=hi)
-        return sv @ self.bary.T, lo, hi
+        return sv @ self.bary.T, sv.min(axis=1), sv.max(axis=1)
 
     def residual(self, cells, n, a, d) -> np.ndarray:
-        """sum_q w_q H_c(x_q) - alpha_c for given d (m,): the cell-average defect."""
+        """sum_q w_q H_c(x_q) - alpha_c for given d (m,): the cell-average defect
+        (numpy, independent of the compiled solve)."""
         s, _, _ = self._projections(cells, n)
-        w = self.qw if self._cell_w is None else self._cell_w[cells]
+        w = self.qw if not self.faces.axisymmetric else self.cell_w[cells]
         return _wsum(0.5 * (1.0 + np.tanh(self.params.beta * (s + d[:, None]))), w) - a
 
-    def face_values(self, a: np.ndarray, up: np.ndarray, downwind_is_c0: np.ndarray,
-                    af: np.ndarray):
-        """Overwrite af (ni,) on interior facets whose upwind cell up (ni,) is an
-        interface cell with the facet average of its THINC profile.
-
-        downwind_is_c0 (ni,) bool: the flux runs from cells[:, 1] to cells[:, 0].
-        Collective (the P1 average scatters). Returns (sel, cells, row): the
-        facets changed, the reconstructed cells, and row (len(sel),) = the
-        index into `cells` of each changed facet's upwind cell.
-        """
-        f, eps = self.faces, self.params.eps
+    def face_values(self, a: np.ndarray, FI: np.ndarray, af: np.ndarray) -> int:
+        """Fill af (ni,) with the upwind value of each interior facet (flux FI (ni,)
+        from cells[:, 0] to cells[:, 1] when > 0), or, where the upwind cell is an
+        interface cell, the facet average of its THINC profile. Marks those cells
+        in ``rec`` (their normal and d in ``normal``, ``d``) and returns how many.
+        Collective (the P1 average scatters)."""
         abar = self.p1.values(a)  # collective: every rank, every stage
-        iface = np.abs(a - 0.5) < 0.5 - eps
-        sel = np.flatnonzero(iface[up])
-        if not len(sel):
-            return sel, sel, sel
-        c = up[sel]
-        mark = np.zeros(f.n_cells, dtype=bool)
-        mark[c] = True
-        cells = np.flatnonzero(mark)
-        g = self.p1.gradient(abar, cells)
-        gn = np.sqrt(_dot(g[:, None], g)[:, 0])
-        ok = gn * self.h[cells] > 1e-8
-        if not ok.all():  # flat P1 average (isolated blob): keep the upwind value there
-            cells, g, gn = cells[ok], g[ok], gn[ok]
-            keep = np.zeros(f.n_cells, dtype=bool)
-            keep[cells] = True
-            m = keep[c]
-            sel, c = sel[m], c[m]
-        n = g / gn[:, None]
-        d = self.solve_d(cells, n, a[cells])
-        row_of = np.empty(f.n_cells, dtype=np.int64)
-        row_of[cells] = np.arange(len(cells))
-        r = row_of[c]
-        rp = self._rp[sel, downwind_is_c0[sel].astype(np.intp)]  # (k, nq, gdim)
-        s = _dot(rp, n[r])
-        s += d[r][:, None]
-        w = f.weights if self._facet_w is None else self._facet_w[sel]
-        af[sel] = _wsum(0.5 * (1.0 + np.tanh(self.params.beta * s)), w)
-        return sel, cells, r
-
-
-def _d_uniform(smin: np.ndarray, smax: np.ndarray, a: np.ndarray, beta: float) -> np.ndarray:
-    """Closed-form d of 1-D THINC (Xiao et al. 2005) for a cell of uniform cross-section
-    spanning [smin, smax] along n: the Newton start (exact for boxes aligned with n).
-
-    From (1/L) int_smin^smax H ds = a, L = smax - smin:
-    d = -smax + [ln(expm1(2 beta L a)) - ln(-expm1(-2 beta L (1 - a)))] / (2 beta).
-    """
-    x, y = 2.0 * beta * (smax - smin) * a, 2.0 * beta * (smax - smin) * (1.0 - a)
-    lx = x + np.log(-np.expm1(-x))  # ln(expm1(x)) without overflow
-    return -smax + (lx - np.log(-np.expm1(-y))) / (2.0 * beta)
+        p = self.params
+        return stage.thinc_face_values(
+            a, abar, FI, self._c0, self._c1, float(p.eps), float(p.beta), self.iterations,
+            self.p1.dofs, self.p1.grad_basis, self._rv, self.bary, self.cell_w, self.h,
+            self._rp, self.facet_w, af, self.rec, self.normal, self.d)
 
 
 def _wsum(z: np.ndarray, w: np.ndarray) -> np.ndarray:

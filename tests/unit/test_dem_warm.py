@@ -7,7 +7,7 @@ import sys
 import textwrap
 from pathlib import Path
 
-from fedem.dem import _jit
+from fedem import _jit
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[2]
 # process to arrive while the lock is held
 WORKER = textwrap.dedent("""
     import sys, time
-    from fedem.dem import _jit
+    from fedem import _jit
     _jit.CACHE_DIR = sys.argv[1]
     def run():
         with open(sys.argv[2], "a") as f:

@@ -21,10 +21,14 @@ def test_only_dolfinx_shim_branches_on_version():
 
 def test_physics_modules_keep_their_boundaries():
     imp = re.compile(r"^\s*(from|import)\s+([\w.]+)", re.M)
-    for p in sources("fluid") + sources("mesh"):
+    for p in sources("fluid") + sources("mesh") + sources("vof"):
         mods = [m.group(2) for m in imp.finditer(p.read_text())]
         assert not any(m.startswith(("numba", "fedem.dem")) or m in (".dem", "..dem")
                        for m in mods), p
+    # compiled loops take their flags from fedem._jit: in vof/, the one kernel file
+    uses = [p.name for p in sources("fluid") + sources("mesh") + sources("vof")
+            if re.search(r"^from \.\.(_jit| import _jit)", p.read_text(), re.M)]
+    assert sorted(uses) == ["advection.py", "stage.py"], uses
     for p in sources("dem") if (FEDEM / "dem").exists() else []:
         mods = [m.group(2) for m in imp.finditer(p.read_text())]
         assert not any(m.startswith(("dolfinx", "ufl")) for m in mods), p

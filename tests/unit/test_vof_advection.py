@@ -9,7 +9,7 @@ from mpi4py import MPI
 
 from fedem import mesh, vof
 from fedem.mesh import MeshTagError
-from fedem.vof import sharpening
+from fedem.vof import stage
 from tests.conftest import box_markers
 
 
@@ -175,7 +175,7 @@ def test_thinc_1d_closed_form():
     k = 400000  # midpoint rule
     s = smin[0] + (np.arange(k) + 0.5) * (smax[0] - smin[0]) / k
     for a in (1e-5, 0.2, 0.5, 0.93):
-        d = sharpening._d_uniform(smin, smax, np.array([a]), B)[0]
+        d = stage.d_uniform(smin[0], smax[0], a, B)
         H = 0.5 * (1 + np.tanh(B * (s + d)))
         assert H.mean() == pytest.approx(a, rel=1e-8)
 
@@ -185,3 +185,32 @@ def test_thinc_parameters_validated():
         vof.THINC(beta=0.0)
     with pytest.raises(ValueError, match="cfl"):
         vof.Advection(square(4), cfl=1.5)
+
+
+def test_stage_limiter_empties_a_cell_exactly():
+    """Two cells of volume 1, one facet carrying F = 1 from cell 0 to cell 1 for dt = 1
+    (CFL 1), cell 0 reconstructed with a sharpened face value 0.9 > its alpha 0.3:
+    the limiter scales the face value to 0.3 (sw = 1/3), so cell 0 empties to
+    exactly 0, cell 1 gains 0.3 and the volume is kept. A second case where the
+    face value 0.1 would take out more air than cell 0 holds (alpha 0.8): the
+    scaled face value is 1 - 0.2 = 0.8 (sa = 2/9)."""
+    c0, c1, cb = np.array([0]), np.array([1]), np.zeros(0, dtype=np.int64)
+    F, V = np.array([1.0]), np.ones(2)
+    rec = np.array([1, 0], dtype=np.int8)
+    for a0, face, sw_exp, sa_exp, moved in ((0.3, 0.9, 1 / 3, 1.0, 0.3),
+                                            (0.8, 0.1, 1.0, 2 / 9, 0.8)):
+        a, af = np.array([a0, 0.0]), np.array([face])
+        sw, sa = np.empty(2), np.empty(2)
+        assert stage.outflow_scales(a, F, c0, c1, cb, af, rec, V, 1.0, 2, sw, sa) == 1
+        assert sw[0] == pytest.approx(sw_exp, rel=1e-15) and sa[0] == pytest.approx(sa_exp)
+        out, flux, fb = np.empty(2), np.empty(1), np.empty(0)
+        stage.divergence_update(a, F, 1.0, c0, c1, cb, af, rec, sw, sa, np.zeros(0), 1.0 / V,
+                                2, out, flux, fb)
+        assert flux[0] == pytest.approx(moved, rel=1e-15)
+        assert out == pytest.approx([a0 - moved, moved], abs=1e-16)
+        assert out.sum() == pytest.approx(a.sum(), rel=1e-15)
+    # an unreconstructed upwind cell keeps its face value: no scaling
+    rec[:] = 0
+    assert stage.outflow_scales(np.array([0.3, 0.0]), F, c0, c1, cb, np.array([0.3]), rec, V,
+                                1.0, 2, sw, sa) == 0
+    assert (sw == 1.0).all() and (sa == 1.0).all()

@@ -1,7 +1,6 @@
 """VOF face topology and face fluxes: geometry identities, exact divergence-free
 stream-function fluxes, quadrature fluxes and their measured defect."""
 
-import re
 
 import numpy as np
 import pytest
@@ -11,7 +10,7 @@ from mpi4py import MPI
 
 from fedem import _dolfinx as dfx
 from fedem import mesh, vof
-from tests.conftest import ROOT, box_markers
+from tests.conftest import box_markers
 
 
 def square(n, diagonal="right"):
@@ -23,14 +22,6 @@ def square(n, diagonal="right"):
 @pytest.fixture(scope="module", params=["crossed", "tank"])
 def dom(request):
     return square(8, "crossed") if request.param == "crossed" else mesh.tank((1.0, 1.0), 0.125)
-
-
-def test_vof_never_imports_numba_or_dem():
-    imp = re.compile(r"^\s*(from|import)\s+([\w.]+)", re.M)
-    for p in (ROOT / "fedem" / "vof").rglob("*.py"):
-        mods = [m.group(2) for m in imp.finditer(p.read_text())]
-        assert not any(m.startswith(("numba", "fedem.dem")) or m in (".dem", "..dem")
-                       for m in mods), p
 
 
 def test_faces_geometry(dom):

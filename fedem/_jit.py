@@ -1,16 +1,20 @@
-"""The numba flags of the DEM kernels, in one place.
+"""The numba flags of fedem's kernels (DEM, coupling, VOF), in one place.
 
-Every hot loop of fedem.dem is a small function decorated with :func:`njit`
-(serial) or :func:`pnjit` (threaded over independent items, no reductions,
-so results do not depend on the thread count). ``fastmath`` stays off:
-contraction and reassociation would make the replicated DEM differ between
-builds and break the bit-identical state on every MPI rank.
+Every hot loop of fedem.dem, fedem.coupling.projection and fedem.vof.stage
+is a small function decorated with :func:`njit` (serial) or :func:`pnjit`
+(threaded over independent items, no reductions, so results do not depend
+on the thread count). Outside dem/ and coupling/, only fedem.vof.stage
+(and advection.py, to warm it) import this module; fluid/ and vof/ never
+import numba or dem/ themselves (tests/unit/test_layout.py). ``fastmath``
+stays off: contraction and reassociation would make the replicated DEM
+differ between builds and break the bit-identical state on every MPI rank.
 
 Kernels are compiled once and cached on disk. numba only notices edits to a
 kernel's own file, not to the kernels it calls from other files, so the
-cache lives in a directory named after a hash of all fedem/dem sources
-(under $NUMBA_CACHE_DIR if set, else fedem/dem/__pycache__): any edit to
-the DEM starts a fresh cache instead of running stale machine code.
+cache lives in a directory named after a hash of all fedem/dem sources, the
+kernel files of fedem.coupling (projection.py) and fedem.vof (stage.py) and
+this file (under $NUMBA_CACHE_DIR if set, else fedem/__pycache__): any edit
+to them starts a fresh cache instead of running stale machine code.
 
 OpenMP threads (numba's default threading layer here) wait passively
 (``OMP_WAIT_POLICY=PASSIVE`` unless set): libgomp's default spins at every
@@ -42,8 +46,11 @@ import numba.core.config
 # read when libgomp starts (numba's first threaded call; importing numba does not)
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-_SRC = Path(__file__).resolve().parent
-_DIGEST = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(_SRC.glob("*.py")))).hexdigest()
+_SRC = Path(__file__).resolve().parent  # fedem/
+# every file that holds kernels (and this one, whose flags they are compiled with)
+_KERNELS = [*sorted((_SRC / "dem").glob("*.py")), _SRC / "coupling" / "projection.py",
+            _SRC / "vof" / "stage.py", _SRC / "_jit.py"]
+_DIGEST = hashlib.sha256(b"".join(p.read_bytes() for p in _KERNELS)).hexdigest()
 CACHE_DIR = str(Path(numba.core.config.CACHE_DIR or _SRC / "__pycache__") / f"numba-{_DIGEST[:16]}")
 
 FLAGS = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
