@@ -31,14 +31,18 @@ quarter level has two cells across the column). Scheme: the consistent inertia
 without the energy form's brake on newly wetted cells) at fluid CFL 4 (dt_max
 0.05 s), the VOF sub-cycled under its own CFL 1 (the tutorial: maxCo 10,
 maxAlphaCo 0.5; our SSP-RK3 keeps alpha bounded up to 1, and 0.5 gave the same
-front to 3 digits at the quarter level for 1.5x the wall time).
+front to 3 digits at the quarter level for 1.5x the wall time); the fluid's
+linear systems by MUMPS at every level (faster than the block solve at CFL 4).
 Reported: cells, steps, wall time, volume drift, alpha bounds and the front
 x(t) (front(), the whole-domain leading edge) until it reaches the obstacle;
 the arrival time is when the front comes within h/2 of the obstacle face. The
 front before the obstacle is compared with Martin & Moyce (a = 0.1461 m).
-Conditions: free-slip walls (obstacle faces included), fluid.OpenTop at the top
-(the tutorial's open atmosphere). The energy-stable inertia at CFL 1 (the
-levels' scheme before this one) gave front errors of 3.4-5.9 %, lower than the
+Conditions: the tutorial's no-slip walls (obstacle faces included; 0/U: fixedValue
+0), fluid.OpenTop at the top (its open atmosphere). Free-slip walls (walls=
+"freeslip", the levels' choice while they ran BDF2) gave front errors of 8.3, 7.6,
+14.2, 16.5, 17.5 % from quarter to 4x, against 9.3, 5.8, 11.7, 14.5, 15.9 % with
+no-slip (interIsoFoam: 12.5, 16.0, 19.3, 16.3, 15.7 %). The energy-stable inertia
+at CFL 1 (the levels' scheme before this one) gave front errors of 3.4-5.9 %, lower than the
 consistent inertia's 8-17 %, because its brake on newly wetted cells slows a
 front that leads the experiment (the gate); the consistent fronts converge to
 interIsoFoam's (16.5 against 16.3 % at 2x; README). Tried first, quick level,
@@ -122,9 +126,12 @@ OBSTACLE_LEVELS = {  # refine: the OpenFOAM peer's mesh, x its 2268 cells
     for name, r in (("quarter", 0.25), ("half", 0.5), ("quick", 1), ("2x", 2), ("4x", 4))
 }
 WALLS = {"noslip": fluid.NoSlip, "freeslip": fluid.FreeSlip}  # walls= of run, run_obstacle
-OBSTACLE_WALLS = "freeslip"
+OBSTACLE_WALLS = "noslip"  # as the tutorial's 0/U
 OBSTACLE_TOP = "open"
-OBSTACLE_SCHEME: dict = {"inertia": "consistent", "vof_cfl": 1.0}
+# linear="lu" (MUMPS) at every level: at CFL 4 the block solve's Krylov iterations grow
+# with dt, and the LU was 1.24x faster at 2x (56.8 against 70.4 s) and 1.31x at 4x
+# (542 against 712 s, 153k unknowns, 0.8 GB), the front the same to 1e-5
+OBSTACLE_SCHEME: dict = {"inertia": "consistent", "vof_cfl": 1.0, "linear": "lu"}
 OBS_TAGS = ("left", "right", "bottom", "obstacle_left", "obstacle_top", "obstacle_right")
 
 

@@ -111,10 +111,10 @@ def test_dam_break_obstacle_half():
     """OpenFOAM's damBreak (obstacle on the floor) at the half level (646 cells; the
     benchmark's quick level, the tutorial's ~2400 cells, is a benchmark row), the
     conditions and time step of demos/dam_break.py (OBSTACLE_WALLS, OBSTACLE_TOP,
-    OBSTACLE_SCHEME: the consistent inertia at fluid CFL 4, the VOF sub-cycled).
-    Measured: 44 steps, front errors -6.7, 5.9, 9.7 % at T = 0.84, 1.19, 1.43;
-    arrival T 1.45 against 1.61 (the front leads the experiment, as interIsoFoam's
-    does: README); drift at arrival 1e-15, balance at the end 1.3e-14.
+    OBSTACLE_SCHEME: the tutorial's no-slip walls, the consistent inertia at fluid CFL
+    4, the VOF sub-cycled). Measured: 42 steps, front errors -7.5, 2.9, 5.9 % at T =
+    0.84, 1.19, 1.43; arrival T 1.49 against 1.61 (the front leads the experiment, as
+    interIsoFoam's does: README); drift at arrival 1.5e-15, balance at the end 1.4e-14.
 
     Physics: water volume to 1e-12 (drift when the front reaches the obstacle; at the
     end the balance with the open top's outflow: splashes leave the tank), alpha within
