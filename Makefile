@@ -33,3 +33,4 @@ bench: setup
 
 clean:
 	rm -rf .cache out .pytest_cache
+	find fedem -name 'numba-*' -type d -prune -exec rm -rf {} +

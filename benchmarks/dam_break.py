@@ -13,7 +13,9 @@ at the reference points with T >= 0.5 before the front reaches the obstacle;
 also the arrival time, volume drift, whether the run held to t = 1 s.
 --peer openfoam also runs interIsoFoam on its own tutorial at the same
 refinement (benchmarks/peers/openfoam.py; the Debian packages are installed
-if missing), prints both side by side and puts its figures under "peer".
+if missing), prints both side by side and puts its figures under "peer" (its
+wall_s is the solver process, loop_cpu_s its own clock after start-up; fedem's
+wall_s is its time loop).
 Each obstacle run redraws results/dam_break_obstacle_speed_accuracy.png: front
 error against wall time, the latest row of each level, for fedem and (where a
 row holds one) the peer, so the two codes' error at equal wall time, and their
@@ -113,7 +115,8 @@ def _peer(level: str) -> dict:
     r.update(case.arrival(r["t"], r["x_front"], r["h"]))
     mm = case.obstacle_front({"t": r["t"], "x": r["x_front"], "x_arrival": r["x_arrival"]})
     return {"code": r["code"], "cells": r["cells"], "steps": r["steps"],
-            "wall_s": round(r["wall_s"], 2), "volume_error": r["volume_error"],
+            "wall_s": round(r["wall_s"], 2), "loop_cpu_s": round(r["loop_cpu_s"], 2),
+            "volume_error": r["volume_error"],
             "t_arrival": r["t_arrival"], "T_arrival": r["T_arrival"],
             "error": float(np.sqrt(np.mean(mm["rel"] ** 2))),
             "front_x": _before(r["t"], r["x_front"], r["t_arrival"]),
@@ -128,6 +131,7 @@ def side_by_side(row: dict, peer: dict) -> None:
              ("cells", row["cells"], peer["cells"]),
              ("steps", row["steps"], peer["steps"]),
              ("wall s", f"{row['wall_s']:.1f}", f"{peer['wall_s']:.1f}"),
+             ("time loop s", f"{row['wall_s']:.2f}", f"{peer['loop_cpu_s']:.2f} CPU"),
              ("volume error", f"{row['volume_drift']:.1e}", f"{peer['volume_error']:.1e}"),
              ("reached t s", f"{row['t_reached']:.3f}", f"{case.OBS_T_END:.3f}"),
              ("arrival t s", f"{row['t_arrival']:.4f}", f"{peer['t_arrival']:.4f}"),

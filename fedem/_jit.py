@@ -50,7 +50,7 @@ _SRC = Path(__file__).resolve().parent  # fedem/
 # every file that holds kernels (and this one, whose flags they are compiled with)
 _KERNELS = [*sorted((_SRC / "dem").glob("*.py")), _SRC / "coupling" / "projection.py",
             _SRC / "vof" / "stage.py", _SRC / "_jit.py"]
-_DIGEST = hashlib.sha256(b"".join(p.read_bytes() for p in _KERNELS)).hexdigest()
+_DIGEST = hashlib.sha256(b"".join(p.read_bytes() for p in _KERNELS if p.exists())).hexdigest()
 CACHE_DIR = str(Path(numba.core.config.CACHE_DIR or _SRC / "__pycache__") / f"numba-{_DIGEST[:16]}")
 
 FLAGS = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}

@@ -185,7 +185,8 @@ def run(refine: float = 1, end_time: float = 1.0, keep: str | None = None) -> di
     """Run interIsoFoam's damBreak at `refine` x the 2268-cell mesh to `end_time` (s).
 
     Returns cells, h (floor cell length left of the obstacle, m), steps, wall_s
-    (interIsoFoam only), volume_error (relative change of the alpha.water
+    (the interIsoFoam process), loop_cpu_s (its last ExecutionTime: CPU seconds of
+    the solver after start-up), volume_error (relative change of the alpha.water
     integral), t and x_front arrays (m), and the case dir if kept.
     """
     ensure_installed()
@@ -198,6 +199,9 @@ def run(refine: float = 1, end_time: float = 1.0, keep: str | None = None) -> di
         wall = _foam(case, "interIsoFoam", "log.interIsoFoam")
         log = (case / "log.interIsoFoam").read_text()
         steps = len(re.findall(r"^Time = ", log, flags=re.M))
+        # the solver's own clock after its last step: CPU seconds from the Time object's
+        # creation, i.e. without the process start-up that `wall` includes
+        cpu = re.findall(r"^ExecutionTime = ([0-9.eE+-]+) s", log, flags=re.M)
         ncell = re.search(r"nCells:\s*(\d+)", (case / "log.blockMesh").read_text())
         if ncell and int(ncell.group(1)) != cells:
             raise RuntimeError(f"OpenFOAM peer: blockMesh made {ncell.group(1)} cells, "
@@ -209,7 +213,8 @@ def run(refine: float = 1, end_time: float = 1.0, keep: str | None = None) -> di
         t, x = front_series(case)
         dx = BLOCK_X[0] / block_counts(refine)[0][0]  # floor cells left of the obstacle
         return {"code": "OpenFOAM v1912 interIsoFoam", "cells": cells, "steps": steps, "h": dx,
-                "wall_s": wall, "volume_error": (v1 - v0) / v0, "volume_0": v0,
+                "wall_s": wall, "loop_cpu_s": float(cpu[-1]) if cpu else float("nan"),
+                "volume_error": (v1 - v0) / v0, "volume_0": v0,
                 "t": t, "x_front": x, "case": str(case) if keep else None}
     finally:
         if keep is None:

@@ -125,7 +125,6 @@ class Advection:
         self._nb = len(f.area) - self._ni
         self._c0, self._c1 = f.cells[: self._ni, 0].copy(), f.cells[: self._ni, 1].copy()
         self._cb = f.cells[self._ni:, 0].copy()
-        self._cb_owned = self._cb < f.n_owned
         self._inv_V = 1.0 / f.volume
         self._no_rec, self._ones = np.zeros(f.n_cells, dtype=np.int8), np.ones(f.n_cells)
         self.counters = Counters()
@@ -209,7 +208,7 @@ class Advection:
     # --- one forward-Euler stage ---------------------------------------------------
     def _euler(self, a: np.ndarray, F: np.ndarray, dt: float, ab: np.ndarray):
         """alpha after one limited forward-Euler step (owned cells exact), the
-        boundary inflow/outflow water volumes of this rank's owned cells, and the
+        boundary inflow/outflow water rates (m^3/s) of this rank's owned cells, and the
         stage's water flux per facet (m^3/s): (interior, boundary) arrays.
 
         The face values, the outflow limiter (see the module docstring; only

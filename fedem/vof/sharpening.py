@@ -136,22 +136,25 @@ class Reconstruction:
         after three); conservation and bounds do not depend on it. Default
         iterations: NEWTON_STEPS, NEWTON_STEPS_REVOLVED on axisymmetric faces.
         """
+        cells = np.ascontiguousarray(cells, dtype=np.int64)
+        n = np.ascontiguousarray(n, dtype=np.float64)
+        a = np.ascontiguousarray(a, dtype=np.float64)
+        if not (len(cells) == len(n) == len(a) and n.shape[1:] == (self.faces.gdim,)):
+            raise ValueError(f"solve_d: cells {cells.shape}, normals {n.shape} and alpha "
+                             f"{a.shape} must have one row per cell (normals gdim wide)")
         out = np.empty(len(cells))
-        stage.solve_d(np.asarray(cells, dtype=np.int64), np.ascontiguousarray(n, dtype=float),
-                      np.asarray(a, dtype=float), self._rv, self.bary, self.cell_w,
-                      float(self.params.beta), int(iterations or self.iterations), out)
+        stage.solve_d(cells, n, a, self._rv, self.bary, self.cell_w, float(self.params.beta),
+                      self.iterations if iterations is None else int(iterations), out)
         return out
 
     def _projections(self, cells, n):
-        """s_q = n.(x_q - x_c)/h_c at the cell quadrature points (m, nq), and the
-        min/max of s over the cell's vertices."""
-        sv = _dot(self._rv[cells], n)
-        return sv @ self.bary.T, sv.min(axis=1), sv.max(axis=1)
+        """s_q = n.(x_q - x_c)/h_c at the cell quadrature points (m, nq)."""
+        return _dot(self._rv[cells], n) @ self.bary.T
 
     def residual(self, cells, n, a, d) -> np.ndarray:
         """sum_q w_q H_c(x_q) - alpha_c for given d (m,): the cell-average defect
         (numpy, independent of the compiled solve)."""
-        s, _, _ = self._projections(cells, n)
+        s = self._projections(cells, n)
         w = self.qw if not self.faces.axisymmetric else self.cell_w[cells]
         return _wsum(0.5 * (1.0 + np.tanh(self.params.beta * (s + d[:, None]))), w) - a
 

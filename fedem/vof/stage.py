@@ -117,7 +117,10 @@ def thinc_face_values(a, abar, FI, c0, c1, eps, beta, iterations, p1_dofs, grad_
             v = abar[p1_dofs[c, j]]
             for k in range(gdim):
                 g[k] += v * grad_basis[c, j, k]
-        gn = math.sqrt(np.sum(g * g))
+        gn2 = 0.0
+        for k in range(gdim):
+            gn2 += g[k] * g[k]
+        gn = math.sqrt(gn2)
         if not gn * h[c] > 1e-8:  # flat P1 average (isolated blob): the upwind value stays
             continue
         for k in range(gdim):

@@ -1,4 +1,4 @@
-"""The kernel cache is filled by one process at a time (fedem.dem._jit.warm)."""
+"""The kernel cache is filled by one process at a time (fedem._jit.warm)."""
 
 from __future__ import annotations
 

@@ -147,7 +147,7 @@ def test_thinc_condition_is_r_weighted(cylinder):
 
 
 def _planar_residual(rec, cells, n, a, d):
-    s, _, _ = rec._projections(cells, n)
+    s = rec._projections(cells, n)
     return (0.5 * (1.0 + np.tanh(rec.params.beta * (s + d[:, None])))) @ rec.qw - a
 
 

@@ -1,7 +1,6 @@
 """VOF face topology and face fluxes: geometry identities, exact divergence-free
 stream-function fluxes, quadrature fluxes and their measured defect."""
 
-
 import numpy as np
 import pytest
 from dolfinx import fem
