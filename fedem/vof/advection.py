@@ -122,7 +122,6 @@ class Advection:
         self._inflow = self._boundary_values(inflow or {}, float(default_inflow))
         f = self.faces
         self._ni = f.n_interior
-        self._nb = len(f.area) - self._ni
         self._c0, self._c1 = f.cells[: self._ni, 0].copy(), f.cells[: self._ni, 1].copy()
         self._cb = f.cells[self._ni:, 0].copy()
         self._inv_V = 1.0 / f.volume
@@ -209,7 +208,7 @@ class Advection:
     def _euler(self, a: np.ndarray, F: np.ndarray, dt: float, ab: np.ndarray):
         """alpha after one limited forward-Euler step (owned cells exact), the
         boundary inflow/outflow water rates (m^3/s) of this rank's owned cells, and the
-        stage's water flux per facet (m^3/s): (interior, boundary) arrays.
+        stage's water flux per facet (nf,) (m^3/s).
 
         The face values, the outflow limiter (see the module docstring; only
         reconstructed cells need it: a cell whose outgoing facets all carry its
@@ -231,10 +230,10 @@ class Advection:
         else:  # plain upwind: nothing reconstructed, nothing to limit
             rec, sw, sa = self._no_rec, self._ones, self._ones
             np.take(a, np.where(F[:ni] < 0.0, c1, c0), out=af)
-        out, flux, fb = np.empty(f.n_cells), np.empty(ni), np.empty(self._nb)
+        out, flux = np.empty(f.n_cells), np.empty(len(F))
         inflow, outflow = stage.divergence_update(a, F, dt, c0, c1, cb, af, rec, sw, sa, ab,
-                                                  self._inv_V, no, out, flux, fb)
-        return out, inflow, outflow, (flux, fb)
+                                                  self._inv_V, no, out, flux)
+        return out, inflow, outflow, flux
 
     def _flux(self, flux, t: float) -> np.ndarray:
         F = flux(t) if callable(flux) else flux
@@ -315,12 +314,11 @@ class Advection:
         nf = len(self.faces.area)
         self.transport = (np.zeros(nf), np.zeros(nf))
 
-    def _transport(self, F: np.ndarray, stage_water: tuple, w: float) -> None:
-        """Add w times a stage's volume fluxes F and water fluxes (interior, boundary)."""
+    def _transport(self, F: np.ndarray, stage_water: np.ndarray, w: float) -> None:
+        """Add w times a stage's volume fluxes F and water fluxes (both (nf,))."""
         if self.transport is not None:
             water, volume = self.transport
-            water[: self._ni] += w * stage_water[0]
-            water[self._ni:] += w * stage_water[1]
+            water += w * stage_water
             volume += w * F
 
     def _clip(self, a: np.ndarray) -> np.ndarray:

@@ -184,12 +184,12 @@ def outflow_scales(a, F, c0, c1, cb, af, rec, volume, dt, n_owned, sw, sa):  # p
 
 @njit
 def divergence_update(a, F, dt, c0, c1, cb, af, rec, sw, sa, ab, inv_V, n_owned,
-                      out, flux, fb):  # pragma: no cover
+                      out, flux):  # pragma: no cover
     """out = a - dt div(F a_f) / V with the face values af scaled by sw, sa on the
     facets of reconstructed upwind cells; boundary facets carry the cell value
-    (outflow) or ab (inflow). Writes the facet water fluxes flux (ni,), fb (nb,)
-    (m^3/s) and returns (inflow, outflow) water rates through this rank's owned
-    boundary cells."""
+    (outflow) or ab (inflow). Writes the facet water fluxes flux (nf,) (m^3/s;
+    interior facets, then boundary ones, as F) and returns (inflow, outflow) water
+    rates through this rank's owned boundary cells."""
     ni, nc = len(c0), len(a)
     net = np.zeros(nc)
     for i in range(ni):
@@ -208,7 +208,7 @@ def divergence_update(a, F, dt, c0, c1, cb, af, rec, sw, sa, ab, inv_V, n_owned,
     for j in range(len(cb)):
         c, Fb = cb[j], F[ni + j]
         x = Fb * (a[c] if Fb > 0.0 else ab[j])
-        fb[j] = x
+        flux[ni + j] = x
         net[c] += x
         if c < n_owned:
             if x < 0.0:
@@ -236,4 +236,4 @@ def warm_up() -> None:
     solve_d(np.array([0]), normal, a, rv, bary, w, 2.5, 4, out)
     outflow_scales(a, F, c0, c1, cb, af, rec, np.ones(2), 0.1, 2, sw, sa)
     divergence_update(a, F, 0.1, c0, c1, cb, af, rec, sw, sa, np.zeros(4), np.ones(2), 2,
-                      out, np.empty(1), np.empty(4))
+                      out, np.empty(5))

@@ -203,9 +203,9 @@ def test_stage_limiter_empties_a_cell_exactly():
         sw, sa = np.empty(2), np.empty(2)
         assert stage.outflow_scales(a, F, c0, c1, cb, af, rec, V, 1.0, 2, sw, sa) == 1
         assert sw[0] == pytest.approx(sw_exp, rel=1e-15) and sa[0] == pytest.approx(sa_exp)
-        out, flux, fb = np.empty(2), np.empty(1), np.empty(0)
+        out, flux = np.empty(2), np.empty(1)
         stage.divergence_update(a, F, 1.0, c0, c1, cb, af, rec, sw, sa, np.zeros(0), 1.0 / V,
-                                2, out, flux, fb)
+                                2, out, flux)
         assert flux[0] == pytest.approx(moved, rel=1e-15)
         assert out == pytest.approx([a0 - moved, moved], abs=1e-16)
         assert out.sum() == pytest.approx(a.sum(), rel=1e-15)
